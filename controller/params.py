@@ -111,6 +111,10 @@ class FeederParams:
     ticks_per_rev: int = 2048  # N (512-line quadrature encoder, x4)
     max_line_speed_m_s: float = 1.2  # no-load line speed at full PWM
     max_line_accel_m_s2: float = 2.0
+    # the motor board's own limits (hardware/firmware/feeder_board: OVERCURRENT_MA,
+    # UNDERVOLTAGE_MV): feedback beyond them is implausible, not data
+    max_current_a: float = 8.0
+    min_supply_v: float = 10.5
 
     @property
     def metres_per_tick(self) -> float:

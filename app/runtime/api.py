@@ -6,8 +6,12 @@ The web layer depends on this module only: `RuntimeAPI` (implemented by
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Literal, Protocol
+from typing import TYPE_CHECKING, Literal, Protocol
+
+import numpy as np
+import numpy.typing as npt
 
 from controller.commands import CommandResult, ControllerStatus, OperatorCommand
 from controller.signals import FeederFeedback, RovCommand, VehicleTelemetry
@@ -53,6 +57,48 @@ class SimState:
     current_m_s: tuple[float, float, float]
 
 
+FloatArray = npt.NDArray[np.float64]
+
+
+class PlantView(Protocol):
+    """What the edges (3D view, recordings) read of the simulated plant's state at one tick
+    (``hardware.sim.plant.PlantSnapshot`` implements it). Plant frame: x away from the feeder,
+    y right, z DOWN; metres."""
+
+    @property
+    def nodes_m(self) -> FloatArray:
+        """(N, 3) tether nodes, node 0 at the feeder."""
+        ...
+
+    @property
+    def buoys_m(self) -> FloatArray | None:
+        """(2, 3): B1 (station side), B2 (ROV side); None without a V-system."""
+        ...
+
+    @property
+    def ballast_m(self) -> FloatArray | None: ...
+
+    @property
+    def rov_position_m(self) -> FloatArray: ...
+
+    @property
+    def rov_yaw_rad(self) -> float: ...
+
+    @property
+    def feeder_position_m(self) -> FloatArray: ...
+
+    @property
+    def true_gap_m(self) -> float | None: ...
+
+    @property
+    def pull_n(self) -> float:
+        """Magnitude of the tether's force on the ROV."""
+        ...
+
+    @property
+    def current_m_s(self) -> FloatArray: ...
+
+
 @dataclass(frozen=True, slots=True)
 class RuntimeSnapshot:
     """Everything published after one tick. Immutable; newest value wins everywhere."""
@@ -66,7 +112,7 @@ class RuntimeSnapshot:
     links: dict[str, LinkStatus] = field(default_factory=dict)  # "feeder", "flex", "vehicle"
     feeder: FeederFeedback | None = None
     vehicle: VehicleTelemetry | None = None
-    plant: Any = None  # hardware.sim.plant.PlantSnapshot in simulation (3D view), else None
+    plant: PlantView | None = None  # the simulated plant's state (3D view), else None
     sim: SimState | None = None
 
 
@@ -96,6 +142,10 @@ class RuntimeAPI(Protocol):
         ...
 
     def subscribe(self) -> Subscription: ...
+
+    def add_observer(self, observer: Callable[[RuntimeSnapshot], None]) -> None:
+        """Call ``observer(snapshot)`` after every tick (recorders); it must not block."""
+        ...
 
     def config(self) -> ControllerConfig: ...
 

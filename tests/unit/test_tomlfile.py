@@ -1,0 +1,32 @@
+"""controller.tomlfile: any bad TOML file gives one line naming the file, never a traceback."""
+
+from __future__ import annotations
+
+import pytest
+
+from controller.tomlfile import MAX_TOML_DEPTH, TomlFileError, parse_toml
+
+
+def test_a_good_document_parses() -> None:
+    assert parse_toml(b'[feeder]\nport = "/dev/ttyUSB0"\n', "rig.toml") == {
+        "feeder": {"port": "/dev/ttyUSB0"}
+    }
+
+
+@pytest.mark.parametrize(
+    ("data", "words"),
+    [
+        (b'[feeder]\nport = "\xff\xfe"\n', "not UTF-8 text (byte 0xff at offset 17)"),
+        (b"[feeder\nport = 1\n", "not valid TOML"),
+        (b"a = " + b"[" * 5000 + b"]" * 5000 + b"\n", "nested"),
+        (b"a = " + b"[" * 40 + b"]" * 40 + b"\n", f"limit {MAX_TOML_DEPTH}"),
+        (b"[" + b".".join(b"k%d" % i for i in range(40)) + b"]\n", "nested 41 deep"),
+        (b"# " + b"x" * (2 << 20) + b"\n", "bytes, more than"),
+    ],
+)
+def test_a_bad_file_is_one_line_naming_it(data: bytes, words: str) -> None:
+    with pytest.raises(TomlFileError) as info:
+        parse_toml(data, "rig.toml")
+    message = str(info.value)
+    assert message.startswith("rig.toml: ") and "\n" not in message
+    assert words in message
