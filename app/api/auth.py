@@ -1,19 +1,25 @@
 """Who may do what at the console: bearer tokens and roles, the control lease, the audit log.
 
-Two roles: ``operator`` (may command) and ``viewer`` (read only). Among operator sessions
-exactly one holds the control lease at a time; the lease is kept alive by that session's
-telemetry websocket and released (feeder to hold) when the socket stays silent too long.
-Every command is appended to a JSONL audit log (who, what, when, accepted or refused).
+Two roles: ``operator`` (may command) and ``viewer`` (read only). A session id (chosen by the
+client, random in the dashboard) is bound to the credential that first presented it, so nobody
+else can act in it. Among operator sessions exactly one holds the control lease at a time;
+only that session's own requests and telemetry websocket keep it alive, and it is released
+(feeder to hold) when they stay silent too long. Nobody else learns the holder's session id:
+lease views carry an opaque tag of it. Every command is appended to a JSONL audit log (who,
+what, when, accepted or refused).
 """
 
 from __future__ import annotations
 
 import enum
+import hashlib
 import hmac
 import json
 import os
+import secrets
 import threading
 import time
+from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,36 +31,92 @@ class Role(enum.StrEnum):
     VIEWER = "viewer"
 
 
+_TAG_SALT = secrets.token_bytes(16)  # per process: tags cannot be precomputed
+
+
+def session_tag(session: str) -> str:
+    """An opaque, stable tag of a session id: shows who holds the lease without telling the
+    id itself (which would let anybody present it as theirs)."""
+    return hashlib.sha256(_TAG_SALT + session.encode()).hexdigest()[:16]
+
+
 @dataclass(frozen=True, slots=True)
 class Principal:
-    """An authenticated caller: its role, its browser session and a display name."""
+    """An authenticated caller: its role, the credential it presented, its session and a
+    display name."""
 
     role: Role
     session: str
     name: str
     client: str = ""
+    credential: str = ""  # which credential (token) authenticated it; sessions bind to it
 
     @property
     def who(self) -> str:
-        return f"{self.name} ({self.role.value}, session {self.session[:8]})"
+        return f"{self.name} ({self.role.value}, session {self.session_tag[:8]})"
+
+    @property
+    def session_tag(self) -> str:
+        return session_tag(self.session)
+
+
+@dataclass(frozen=True, slots=True)
+class Credential:
+    """A bearer token's identity: its role and a stable id (sessions are bound to the id)."""
+
+    id: str
+    role: Role
 
 
 class TokenAuthority:
-    """Maps bearer tokens to roles (constant-time comparison)."""
+    """Maps bearer tokens to credentials (constant-time comparison of every known token)."""
 
     def __init__(self, operator_token: str, viewer_token: str) -> None:
         if operator_token == viewer_token:
             raise ValueError("operator and viewer tokens must differ")
-        self._tokens = ((operator_token, Role.OPERATOR), (viewer_token, Role.VIEWER))
+        self._tokens = (
+            (operator_token.encode(), Credential("operator", Role.OPERATOR)),
+            (viewer_token.encode(), Credential("viewer", Role.VIEWER)),
+        )
 
-    def role_of(self, token: str | None) -> Role | None:
+    def identify(self, token: str | None) -> Credential | None:
         if not token:
             return None
-        found: Role | None = None
-        for known, role in self._tokens:
-            if hmac.compare_digest(known.encode(), token.encode()):
-                found = role
+        given = token.encode()
+        found: Credential | None = None
+        for known, credential in self._tokens:
+            if hmac.compare_digest(known, given):
+                found = credential
         return found
+
+    def role_of(self, token: str | None) -> Role | None:
+        credential = self.identify(token)
+        return credential.role if credential is not None else None
+
+
+class SessionTaken(Exception):  # noqa: N818 - the name is the contract
+    """A session id presented with another credential than the one it is bound to (403)."""
+
+
+class SessionBook:
+    """Session ids bound to the credential that first presented them (thread-safe, bounded:
+    the least recently used bindings are forgotten first)."""
+
+    def __init__(self, capacity: int = 10_000) -> None:
+        self._capacity = capacity
+        self._bound: OrderedDict[str, str] = OrderedDict()
+        self._lock = threading.Lock()
+
+    def bind(self, session: str, credential: str) -> None:
+        """Bind ``session`` to ``credential``, or raise SessionTaken when another holds it."""
+        with self._lock:
+            owner = self._bound.get(session)
+            if owner is not None and owner != credential:
+                raise SessionTaken("this session belongs to another credential: use your own")
+            self._bound[session] = credential
+            self._bound.move_to_end(session)
+            while len(self._bound) > self._capacity:
+                self._bound.popitem(last=False)
 
 
 class LeaseError(Exception):
@@ -75,9 +137,9 @@ class LeaseInfo:
 
 @dataclass(frozen=True, slots=True)
 class LeaseView:
-    """What everybody may see about the lease."""
+    """What everybody may see about the lease (the holder's session only as a tag)."""
 
-    holder_session: str | None
+    holder_tag: str | None
     holder_name: str | None
     since_wall_s: float | None
     silent_s: float | None
@@ -99,7 +161,7 @@ class ControlLease:
         with self._lock:
             h = self._holder
             return LeaseView(
-                holder_session=h.session if h else None,
+                holder_tag=session_tag(h.session) if h else None,
                 holder_name=h.name if h else None,
                 since_wall_s=h.since_wall_s if h else None,
                 silent_s=(self._clock() - h.last_seen_s) if h else None,
@@ -143,11 +205,13 @@ class ControlLease:
                 return True
             return False
 
-    def touch(self, session: str) -> None:
-        """The holder's websocket (or a command) showed it is alive."""
+    def touch(self, who: Principal) -> None:
+        """The holder's own request or websocket showed it is alive (nobody else's can)."""
+        if who.role is not Role.OPERATOR:
+            return
         with self._lock:
             h = self._holder
-            if h is not None and h.session == session:
+            if h is not None and h.session == who.session:
                 self._holder = LeaseInfo(h.session, h.name, h.since_wall_s, self._clock())
 
     def expire(self) -> LeaseInfo | None:

@@ -18,7 +18,17 @@ from typing import Annotated, Any
 from fastapi import Depends, HTTPException, Request, WebSocket
 from starlette.requests import HTTPConnection
 
-from app.api.auth import AuditLog, ControlLease, LeaseError, Principal, Role, TokenAuthority
+from app.api.auth import (
+    AuditLog,
+    ControlLease,
+    LeaseError,
+    Principal,
+    Role,
+    SessionBook,
+    SessionTaken,
+    TokenAuthority,
+)
+from app.api.edge import bearer_token
 from app.api.errors import CommandRefused, TickTimeout, VersionConflict
 from app.api.settings import Settings
 from app.runtime.api import RuntimeAPI
@@ -78,6 +88,7 @@ class Console:
     config_store: ConfigStore
     trajectories: list[str] = field(default_factory=list)
     viewer_url: str | None = None
+    sessions: SessionBook = field(default_factory=SessionBook)
     acked_alarms: dict[str, str] = field(default_factory=dict)  # alarm_key -> who
     ack_version: int = 0
 
@@ -110,7 +121,7 @@ class Console:
                 self.audit.record(who, action, body, False, 409, str(exc))
                 raise
         else:
-            self.lease.touch(who.session)
+            self.lease.touch(who)
         try:
             result = await self.runtime.submit(command, self.settings.command_timeout_s)
         except TimeoutError:
@@ -137,13 +148,6 @@ def get_console(request: Request) -> Console:
 ConsoleDep = Annotated[Console, Depends(get_console)]
 
 
-def _bearer(value: str | None) -> str | None:
-    if not value:
-        return None
-    scheme, _, token = value.partition(" ")
-    return token.strip() if scheme.lower() == "bearer" and token.strip() else None
-
-
 def principal_from(
     console: Console,
     token: str | None,
@@ -151,8 +155,10 @@ def principal_from(
     name: str | None,
     client: str,
 ) -> Principal:
-    role = console.tokens.role_of(token)
-    if role is None:
+    """The caller behind ``token``, in ``session`` (bound to its credential on first use; a
+    session of another credential is refused with 403)."""
+    credential = console.tokens.identify(token)
+    if credential is None:
         raise HTTPException(
             401,
             "missing or invalid token" if token else "authentication required",
@@ -162,20 +168,27 @@ def principal_from(
         raise HTTPException(422, f"{SESSION_HEADER}: 1-64 letters, digits, '-' or '_'")
     if name is not None and not _NAME_RE.match(name):
         raise HTTPException(422, f"{NAME_HEADER}: 1-40 letters, digits, spaces or .@-_")
-    session = session or f"{role.value}-default"
-    return Principal(role, session, name or f"{role.value}@{client or 'local'}", client)
+    # the default session cannot be claimed by a client (':' is not allowed in session ids)
+    session = session or f"{credential.id}:default"
+    try:
+        console.sessions.bind(session, credential.id)
+    except SessionTaken as exc:
+        raise HTTPException(403, str(exc)) from None
+    role = credential.role
+    display = name or f"{role.value}@{client or 'local'}"
+    return Principal(role, session, display, client, credential.id)
 
 
 def get_principal(request: Request, console: ConsoleDep) -> Principal:
     client = request.client.host if request.client else ""
     who = principal_from(
         console,
-        _bearer(request.headers.get("authorization")),
+        bearer_token(request.headers.get("authorization")),
         request.headers.get(SESSION_HEADER),
         request.headers.get(NAME_HEADER),
         client,
     )
-    console.lease.touch(who.session)
+    console.lease.touch(who)
     return who
 
 
@@ -196,6 +209,7 @@ OperatorDep = Annotated[Principal, Depends(get_operator)]
 
 WS_CLOSE_GOING_AWAY = 1001
 WS_CLOSE_UNAUTHORIZED = 4401
+WS_CLOSE_FORBIDDEN = 4403
 
 
 async def ws_accept(websocket: WebSocket) -> tuple[Console, Principal] | None:
@@ -210,7 +224,8 @@ async def ws_accept(websocket: WebSocket) -> tuple[Console, Principal] | None:
     try:
         who = ws_principal(websocket, console)
     except HTTPException as exc:
-        await websocket.close(code=WS_CLOSE_UNAUTHORIZED, reason=str(exc.detail)[:120])
+        code = WS_CLOSE_FORBIDDEN if exc.status_code == 403 else WS_CLOSE_UNAUTHORIZED
+        await websocket.close(code=code, reason=str(exc.detail)[:120])
         return None
     return console, who
 
@@ -218,6 +233,6 @@ async def ws_accept(websocket: WebSocket) -> tuple[Console, Principal] | None:
 def ws_principal(websocket: WebSocket, console: Console) -> Principal:
     """Websocket callers: token as a `token` query parameter or an Authorization header."""
     q = websocket.query_params
-    token = q.get("token") or _bearer(websocket.headers.get("authorization"))
+    token = q.get("token") or bearer_token(websocket.headers.get("authorization"))
     client = websocket.client.host if websocket.client else ""
     return principal_from(console, token, q.get("session"), q.get("name"), client)

@@ -26,6 +26,7 @@ from pydantic import ValidationError
 from app.api import errors
 from app.api.auth import AuditLog, ControlLease, Principal, Role, TokenAuthority
 from app.api.deps import ConfigStore, Console
+from app.api.edge import EdgeGuard, EdgePolicy
 from app.api.routes import commands, lease, sim, status
 from app.api.routes import config as config_routes
 from app.api.settings import Settings
@@ -191,19 +192,25 @@ def create_app(
     settings = (settings or Settings()).with_tokens()
     factory = runtime_factory or default_runtime_factory
     config_type = _config_type()
+    assert settings.operator_token is not None and settings.viewer_token is not None
+    tokens = TokenAuthority(
+        settings.operator_token.get_secret_value(), settings.viewer_token.get_secret_value()
+    )
+    policy = EdgePolicy.build(
+        hosts=[*settings.allowed_hosts, settings.host],
+        origins=settings.allowed_origins,
+        frame_ancestors=settings.frame_ancestors,
+        token_ok=lambda token: tokens.identify(token) is not None,
+    )
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        assert settings.operator_token is not None and settings.viewer_token is not None
         settings.data_dir.mkdir(parents=True, exist_ok=True)
         runtime = _recorded(factory(settings), settings)
         console = Console(
             settings=settings,
             runtime=runtime,
-            tokens=TokenAuthority(
-                settings.operator_token.get_secret_value(),
-                settings.viewer_token.get_secret_value(),
-            ),
+            tokens=tokens,
             lease=ControlLease(settings.lease_timeout_s),
             audit=AuditLog(settings.data_dir / "audit.jsonl"),
             config_store=ConfigStore(settings.data_dir / "controller-config.json"),
@@ -251,6 +258,7 @@ def create_app(
     )
     app.state.settings = settings
     app.state.console = None
+    app.add_middleware(EdgeGuard, policy=lambda: policy)  # outermost: before any body is read
     errors.install(app)
     api = APIRouter(prefix="/api/v1")
     api.include_router(status.router)

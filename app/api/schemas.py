@@ -214,7 +214,9 @@ class CommandOut(BaseModel):
 
 
 class LeaseOut(BaseModel):
-    holder_session: str | None
+    holder_tag: str | None = Field(
+        description="Opaque tag of the holder's session (compare with your `session_tag`)."
+    )
     holder_name: str | None
     since_wall_s: float | None
     silent_s: float | None
@@ -226,6 +228,7 @@ class LeaseOut(BaseModel):
 class WhoAmIOut(BaseModel):
     role: Literal["operator", "viewer"]
     session: str
+    session_tag: str = Field(description="The tag lease views show for this session.")
     name: str
 
 

@@ -8,15 +8,37 @@ from __future__ import annotations
 
 import secrets
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import Field, SecretStr, model_validator
+from pydantic import Field, SecretStr, StringConstraints, model_validator
 from pydantic_settings import (
     BaseSettings,
     PydanticBaseSettingsSource,
     SettingsConfigDict,
     TomlConfigSettingsSource,
 )
+
+MIN_TOKEN_CHARS = 32  # 128 bits even as hex; generated tokens have 256 bits
+
+HostName = Annotated[
+    str,
+    StringConstraints(
+        strip_whitespace=True,
+        to_lower=True,
+        min_length=1,
+        max_length=253,
+        pattern=r"^[a-z0-9]([a-z0-9\-]{0,61}[a-z0-9])?(\.[a-z0-9]([a-z0-9\-]{0,61}[a-z0-9])?)*$",
+    ),
+]
+Origin = Annotated[
+    str,
+    StringConstraints(
+        strip_whitespace=True,
+        to_lower=True,
+        max_length=300,
+        pattern=r"^https?://[a-z0-9.\-\[\]:]+(:[0-9]{1,5})?$",
+    ),
+]
 
 
 class Settings(BaseSettings):
@@ -98,6 +120,25 @@ class Settings(BaseSettings):
     static_dir: Path | None = Field(
         default=None, description="Dashboard files (default: the repository's static/ directory)."
     )
+    allowed_hosts: list[HostName] = Field(
+        default_factory=list,
+        max_length=64,
+        description="Host names the console answers to besides IP literals, localhost and "
+        "this machine's name (e.g. blueos.local); any other Host header is refused (400), "
+        "which defeats DNS rebinding.",
+    )
+    allowed_origins: list[Origin] = Field(
+        default_factory=list,
+        max_length=64,
+        description="Browser origins besides the console's own that may open its websockets "
+        "and send it commands (e.g. http://blueos.local for BlueOS, Cockpit's origin).",
+    )
+    frame_ancestors: list[Origin] = Field(
+        default_factory=list,
+        max_length=64,
+        description="Origins that may embed the console in a frame besides its own "
+        "(BlueOS, Cockpit); sent as the CSP frame-ancestors directive.",
+    )
 
     @model_validator(mode="after")
     def _tokens_differ(self) -> Settings:
@@ -105,8 +146,11 @@ class Settings(BaseSettings):
         if op is not None and vw is not None and op.get_secret_value() == vw.get_secret_value():
             raise ValueError("operator_token and viewer_token must differ")
         for name, tok in (("operator_token", op), ("viewer_token", vw)):
-            if tok is not None and len(tok.get_secret_value()) < 8:
-                raise ValueError(f"{name}: at least 8 characters")
+            if tok is not None and len(tok.get_secret_value()) < MIN_TOKEN_CHARS:
+                raise ValueError(
+                    f"{name}: at least {MIN_TOKEN_CHARS} characters (128 bits); generate one "
+                    "with: python -c 'import secrets; print(secrets.token_urlsafe(32))'"
+                )
         return self
 
     @classmethod
@@ -128,9 +172,9 @@ class Settings(BaseSettings):
         """A copy with both tokens set (random ones where unset)."""
         updates: dict[str, Any] = {}
         if self.operator_token is None:
-            updates["operator_token"] = SecretStr(secrets.token_urlsafe(24))
+            updates["operator_token"] = SecretStr(secrets.token_urlsafe(32))
         if self.viewer_token is None:
-            updates["viewer_token"] = SecretStr(secrets.token_urlsafe(24))
+            updates["viewer_token"] = SecretStr(secrets.token_urlsafe(32))
         return self.model_copy(update=updates) if updates else self
 
     @property

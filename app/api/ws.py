@@ -3,8 +3,8 @@
 Newest value wins: every client has its own conflated subscription to the runtime, so a slow
 client gets fewer frames and never delays the loop or the other clients. Frames are encoded
 once per tick and shared by all clients. Frames carry the tick's sequence number and its wall
-time (`ts`, Unix seconds). Whatever a client sends (the dashboard sends a ping every second)
-keeps its session's control lease alive.
+time (`ts`, Unix seconds). Whatever an operator's client sends (the dashboard sends a ping
+every second) keeps its own session's control lease alive; a viewer's socket never does.
 
 Flow control (``?ack=1``, used by the dashboard): the client answers every frame with
 ``{"type":"ack","seq":N}`` and the server keeps at most ``ACK_WINDOW`` frames unacknowledged,
@@ -42,7 +42,7 @@ class FrameCache:
 
     def frame(self, snap: RuntimeSnapshot, console: Console) -> str:
         view = console.lease.view()
-        key = (snap.seq, view.holder_session, view.requested_by, console.ack_version)
+        key = (snap.seq, view.holder_tag, view.requested_by, console.ack_version)
         if key != self._key:
             lease = lease_out(console, None)
             lease.pop("silent_s", None)
@@ -95,7 +95,7 @@ async def telemetry(websocket: WebSocket) -> None:
                 msg = await websocket.receive_text()
             except (WebSocketDisconnect, KeyError, RuntimeError):
                 return
-            console.lease.touch(who.session)
+            console.lease.touch(who)
             if len(msg) > 200:
                 continue
             if '"ack"' in msg:
@@ -119,6 +119,7 @@ async def telemetry(websocket: WebSocket) -> None:
                     "lease": lease,
                     "role": who.role.value,
                     "session": who.session,
+                    "session_tag": who.session_tag,
                     "name": who.name,
                 },
                 allow_nan=False,

@@ -13,6 +13,7 @@ const fmt = (v, digits = 3) => (v === null || v === undefined || Number.isNaN(v)
 const ui = {
   info: null,
   role: null,
+  sessionTag: null, // the tag lease views show for this tab's session
   lease: null,
   state: null,
   config: null,
@@ -143,8 +144,10 @@ async function ack(a) {
 function showLease(lease) {
   if (!lease) return;
   ui.lease = lease;
-  const mine = lease.holder_session === sessionId();
-  const held = lease.holder_session !== null;
+  // the server never tells anyone the holder's session id, only its tag (ours comes with the
+  // telemetry snapshot)
+  const held = lease.holder_tag !== null && lease.holder_tag !== undefined;
+  const mine = held && lease.holder_tag === ui.sessionTag;
   let text = held ? `lease: ${mine ? "you" : lease.holder_name}` : "lease: free";
   if (lease.requested_by) text += ` · requested by ${lease.requested_by}`;
   $("lease-status").textContent = text;
@@ -249,6 +252,7 @@ async function main() {
     {
       onSnapshot: async (msg) => {
         ui.role = msg.role;
+        ui.sessionTag = msg.session_tag;
         $("role").textContent = msg.role;
         document.body.classList.toggle("readonly", msg.role !== "operator");
         showLease(msg.lease);
@@ -263,7 +267,7 @@ async function main() {
         ui.lastFrameMs = performance.now();
         ui.live = msg.state;
         if (!ui.replay) { showState(msg.state); plots.push(msg.state); }
-        if (msg.lease) showLease({ ...ui.lease, ...msg.lease, you_hold_it: msg.lease.holder_session === sessionId() });
+        if (msg.lease) showLease({ ...ui.lease, ...msg.lease, you_hold_it: msg.lease.holder_tag === ui.sessionTag });
       },
       onState: (state, detail) => setLink(state, detail),
       onAuthFailed: (reason) => { setLink("closed", { attempt: 0 }); showLogin(); say(`login failed: ${reason}`, false); },

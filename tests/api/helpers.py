@@ -11,8 +11,8 @@ from fastapi.testclient import TestClient
 
 from app.api.settings import Settings
 
-OPERATOR = "operator-token-for-tests"
-VIEWER = "viewer-token-for-tests"
+OPERATOR = "operator-token-for-the-tetherctl-tests"
+VIEWER = "viewer-token-for-the-tetherctl-tests-only"
 
 
 def auth(token: str, session: str | None = None, name: str | None = None) -> dict[str, str]:

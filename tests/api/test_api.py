@@ -219,7 +219,7 @@ def test_control_lease_between_two_operator_sessions(
         taken = client.post("/api/v1/lease", json={"force": True}, headers=OP_B).json()
         assert taken["holder_name"] == "bob" and taken["you_hold_it"] is True
         assert client.put("/api/v1/mode", json={"mode": "gap"}, headers=OP).status_code == 409
-        assert client.delete("/api/v1/lease", headers=OP_B).json()["holder_session"] is None
+        assert client.delete("/api/v1/lease", headers=OP_B).json()["holder_tag"] is None
         assert client.put("/api/v1/mode", json={"mode": "gap"}, headers=OP).status_code == 200
         log = audit_lines(settings)
         actions = [(e["action"], e["name"], e["accepted"]) for e in log]
@@ -235,7 +235,7 @@ def test_a_silent_lease_is_released_and_the_feeder_holds(
         r = client.put("/api/v1/mode", json={"mode": "gap"}, headers=OP)
         assert r.status_code == 200
         # nobody from session op-a speaks: the watchdog releases the lease and holds
-        wait_for(lambda: client.get("/api/v1/lease", headers=VW).json()["holder_session"] is None)
+        wait_for(lambda: client.get("/api/v1/lease", headers=VW).json()["holder_tag"] is None)
         assert wait_for(lambda: state(client, VW)["mode"] == "hold")
         expired = [e for e in audit_lines(settings) if e["action"] == "lease.expired+stop"]
         assert expired and expired[0]["session"] == "op-a" and expired[0]["accepted"] is True

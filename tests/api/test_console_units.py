@@ -15,7 +15,15 @@ from hypothesis import given
 from hypothesis import strategies as st
 from pydantic import ValidationError
 
-from app.api.auth import AuditLog, ControlLease, LeaseError, Principal, Role, TokenAuthority
+from app.api.auth import (
+    AuditLog,
+    ControlLease,
+    LeaseError,
+    Principal,
+    Role,
+    TokenAuthority,
+    session_tag,
+)
 from app.api.deps import ConfigStore
 from app.api.errors import VersionConflict
 from app.api.schemas import find_non_finite, plain
@@ -57,13 +65,13 @@ def test_lease_is_exclusive_and_expires_only_when_silent() -> None:
     assert err.value.holder is not None and err.value.holder.session == "a"
     assert lease.request(b).requested_by == "name-b"
     clock.t += 4.9
-    lease.touch("a")  # the holder's websocket spoke
+    lease.touch(a)  # the holder's websocket spoke
     clock.t += 4.9
     assert lease.expire() is None  # 4.9 s silent < 5 s
     clock.t += 0.2
     expired = lease.expire()
     assert expired is not None and expired.session == "a"
-    assert lease.view().holder_session is None and lease.view().requested_by is None
+    assert lease.view().holder_tag is None and lease.view().requested_by is None
     lease.ensure(b)
     assert lease.holder() is not None and lease.holder().session == "b"  # type: ignore[union-attr]
 
@@ -73,10 +81,10 @@ def test_lease_force_takeover_and_release() -> None:
     a, b = who("a"), who("b")
     lease.acquire(a)
     lease.acquire(b, force=True)
-    assert lease.view().holder_session == "b"
+    assert lease.view().holder_tag == session_tag("b")
     assert lease.release(a) is False  # not a's to give back
     assert lease.release(b) is True
-    assert lease.view().holder_session is None
+    assert lease.view().holder_tag is None
 
 
 def test_touch_of_another_session_does_not_keep_the_lease(tmp_path: Path) -> None:
@@ -84,7 +92,7 @@ def test_touch_of_another_session_does_not_keep_the_lease(tmp_path: Path) -> Non
     lease = ControlLease(timeout_s=1.0, clock=clock)
     lease.ensure(who("a"))
     clock.t += 0.8
-    lease.touch("b")
+    lease.touch(who("b"))
     clock.t += 0.3
     assert lease.expire() is not None
 

@@ -83,8 +83,9 @@ def test_a_lease_holder_websocket_keeps_the_lease(
             while time.monotonic() - t0 < 1.0:  # pings every ~0.1 s, as the dashboard does
                 ws.send_text('{"type":"ping"}')
                 ws.receive_json()
-            holder = client.get("/api/v1/lease", headers=VW).json()["holder_session"]
-        assert holder == "held"
+            holder = client.get("/api/v1/lease", headers=VW).json()["holder_tag"]
+            mine = client.get("/api/v1/whoami", headers=headers).json()["session_tag"]
+        assert holder == mine
 
 
 async def _count_frames(url: str, seconds: float) -> list[int]:

@@ -19,8 +19,8 @@ from tests.browser.conftest import OUT
 pytestmark = pytest.mark.browser
 
 
-OPERATOR = "browser-operator-token"
-VIEWER = "browser-viewer-token"
+OPERATOR = "browser-operator-token-for-tetherctl-tests"
+VIEWER = "browser-viewer-token-for-tetherctl-tests"
 
 
 @pytest.fixture(scope="module")

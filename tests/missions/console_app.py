@@ -20,8 +20,8 @@ from app.runtime.clock import RealTimeClock
 from controller.commands import Mode
 from tests.missions.wheel_rig import build
 
-OPERATOR = "operator-token-missions"
-VIEWER = "viewer-token-missions"
+OPERATOR = "operator-token-missions-for-tetherctl-tests"
+VIEWER = "viewer-token-missions-for-tetherctl-tests"
 OP = {"Authorization": f"Bearer {OPERATOR}", "X-Tether-Session": "op-a", "X-Tether-Name": "alice"}
 OP_B = {"Authorization": f"Bearer {OPERATOR}", "X-Tether-Session": "op-b", "X-Tether-Name": "bob"}
 VW = {"Authorization": f"Bearer {VIEWER}", "X-Tether-Session": "vw", "X-Tether-Name": "victor"}

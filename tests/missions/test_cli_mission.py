@@ -57,4 +57,4 @@ def test_run_shows_progress_until_completed(tmp_path: Path) -> None:
     lines = out.getvalue().splitlines()
     assert any("step 2/3 wait: waiting" in line for line in lines)
     assert lines[-1].startswith("[########################] 100.0%")
-    assert lease["holder_session"] is None  # the lease was given back
+    assert lease["holder_tag"] is None  # the lease was given back

@@ -17,8 +17,8 @@ from app.api.settings import Settings
 from app.recording import routes as recording_routes
 from app.recording.wiring import recording_runtime_factory
 
-OPERATOR = "operator-token-kill9"
-VIEWER = "viewer-token-kill9"
+OPERATOR = "operator-token-kill9-for-tetherctl-tests"
+VIEWER = "viewer-token-kill9-for-tetherctl-tests"
 
 
 def main() -> None:

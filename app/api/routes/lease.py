@@ -16,13 +16,13 @@ router = APIRouter(tags=["lease"])
 def lease_out(console: Any, who: Principal | None) -> dict[str, Any]:
     v = console.lease.view()
     return {
-        "holder_session": v.holder_session,
+        "holder_tag": v.holder_tag,
         "holder_name": v.holder_name,
         "since_wall_s": v.since_wall_s,
         "silent_s": v.silent_s,
         "requested_by": v.requested_by,
         "timeout_s": v.timeout_s,
-        "you_hold_it": who is not None and v.holder_session == who.session,
+        "you_hold_it": who is not None and v.holder_tag == who.session_tag,
     }
 
 

@@ -72,7 +72,12 @@ def info(console: ConsoleDep, who: PrincipalDep) -> dict[str, Any]:
 
 @router.get("/whoami", response_model=WhoAmIOut, summary="The caller's role and session")
 def whoami(who: PrincipalDep) -> dict[str, Any]:
-    return {"role": who.role.value, "session": who.session, "name": who.name}
+    return {
+        "role": who.role.value,
+        "session": who.session,
+        "session_tag": who.session_tag,
+        "name": who.name,
+    }
 
 
 @router.get("/audit", summary="The newest audit log entries (operator only)")
