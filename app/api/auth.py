@@ -137,14 +137,16 @@ class LeaseInfo:
 
 @dataclass(frozen=True, slots=True)
 class LeaseView:
-    """What everybody may see about the lease (the holder's session only as a tag)."""
+    """What everybody may see about the lease (the API's lease schema). The holder's session
+    appears only as a tag: compare it with your own ``session_tag``."""
 
     holder_tag: str | None
     holder_name: str | None
     since_wall_s: float | None
-    silent_s: float | None
+    silent_s: float | None  # how long the holder has been silent, s
     requested_by: str | None
     timeout_s: float
+    you_hold_it: bool = False
 
 
 class ControlLease:
@@ -157,7 +159,8 @@ class ControlLease:
         self._holder: LeaseInfo | None = None
         self._requested_by: str | None = None
 
-    def view(self) -> LeaseView:
+    def view(self, who: Principal | None = None) -> LeaseView:
+        """The lease as ``who`` (None: anybody) may see it."""
         with self._lock:
             h = self._holder
             return LeaseView(
@@ -167,6 +170,7 @@ class ControlLease:
                 silent_s=(self._clock() - h.last_seen_s) if h else None,
                 requested_by=self._requested_by,
                 timeout_s=self.timeout_s,
+                you_hold_it=h is not None and who is not None and h.session == who.session,
             )
 
     def holder(self) -> LeaseInfo | None:
@@ -175,6 +179,8 @@ class ControlLease:
 
     def acquire(self, who: Principal, force: bool = False) -> LeaseInfo:
         """Take the lease if it is free or ours (or forced); else LeaseError."""
+        if who.role is not Role.OPERATOR:
+            raise LeaseError("only an operator can hold the control lease", self.holder())
         with self._lock:
             h = self._holder
             if h is not None and h.session != who.session and not force:
@@ -195,7 +201,7 @@ class ControlLease:
         with self._lock:
             if self._holder is not None and self._holder.session != who.session:
                 self._requested_by = who.name
-        return self.view()
+        return self.view(who)
 
     def release(self, who: Principal) -> bool:
         with self._lock:

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Annotated, Any
 
 from fastapi import Depends, HTTPException, Request, WebSocket
+from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from starlette.requests import HTTPConnection
 
 from app.api.auth import (
@@ -179,11 +180,19 @@ def principal_from(
     return Principal(role, session, display, client, credential.id)
 
 
-def get_principal(request: Request, console: ConsoleDep) -> Principal:
+# the bearer scheme in OpenAPI (/docs gets an Authorize button); the check is principal_from's
+BEARER = HTTPBearer(
+    auto_error=False,
+    description="An operator token (commands) or a viewer token (read only).",
+)
+BearerDep = Annotated[HTTPAuthorizationCredentials | None, Depends(BEARER)]
+
+
+def get_principal(request: Request, console: ConsoleDep, bearer: BearerDep) -> Principal:
     client = request.client.host if request.client else ""
     who = principal_from(
         console,
-        bearer_token(request.headers.get("authorization")),
+        bearer.credentials if bearer is not None else None,
         request.headers.get(SESSION_HEADER),
         request.headers.get(NAME_HEADER),
         client,

@@ -213,18 +213,6 @@ class CommandOut(BaseModel):
     t_s: float
 
 
-class LeaseOut(BaseModel):
-    holder_tag: str | None = Field(
-        description="Opaque tag of the holder's session (compare with your `session_tag`)."
-    )
-    holder_name: str | None
-    since_wall_s: float | None
-    silent_s: float | None
-    requested_by: str | None
-    timeout_s: float
-    you_hold_it: bool = False
-
-
 class WhoAmIOut(BaseModel):
     role: Literal["operator", "viewer"]
     session: str
@@ -234,6 +222,34 @@ class WhoAmIOut(BaseModel):
 
 class ErrorOut(BaseModel):
     detail: str
+
+
+class AuditEntryOut(BaseModel):
+    """One line of the audit log: who did what, when, and the answer."""
+
+    wall_time_s: float
+    time: str = Field(description="UTC, ISO 8601.")
+    role: Literal["operator", "viewer"] | None
+    session: str | None
+    name: str | None
+    client: str | None
+    action: str
+    body: Any
+    accepted: bool
+    status: int
+    reason: str
+
+
+class AlarmAckOut(BaseModel):
+    acknowledged: str = Field(description="The alarm's key (code@since).")
+    by: str
+
+
+class SimAppliedOut(BaseModel):
+    """A simulation control taken for the next tick, echoed back."""
+
+    accepted: bool
+    applied: dict[str, Any]
 
 
 class ConfigOut(BaseModel):

@@ -17,13 +17,13 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import dataclasses
 import json
 from typing import Any
 
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 
 from app.api.deps import WS_CLOSE_GOING_AWAY, Console, ws_accept
-from app.api.routes.lease import lease_out
 from app.api.schemas import state_dict
 from app.runtime.api import RuntimeSnapshot
 
@@ -44,8 +44,9 @@ class FrameCache:
         view = console.lease.view()
         key = (snap.seq, view.holder_tag, view.requested_by, console.ack_version)
         if key != self._key:
-            lease = lease_out(console, None)
-            lease.pop("silent_s", None)
+            lease = dataclasses.asdict(view)
+            lease.pop("silent_s", None)  # changes every call: not part of a shared frame
+            lease.pop("you_hold_it", None)  # per client: compare holder_tag with session_tag
             self._text = json.dumps(
                 {
                     "type": "frame",
@@ -108,7 +109,7 @@ async def telemetry(websocket: WebSocket) -> None:
     receiver = asyncio.create_task(receive())
     try:
         snap = runtime.latest()
-        lease = lease_out(console, who)
+        lease = dataclasses.asdict(console.lease.view(who))
         await websocket.send_text(
             json.dumps(
                 {

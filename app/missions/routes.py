@@ -54,11 +54,11 @@ class MissionOut(BaseModel):
     log: list[dict[str, Any]]
 
 
-def _out(status: MissionStatus) -> dict[str, Any]:
+def _out(status: MissionStatus) -> MissionOut:
     d = dataclasses.asdict(status)
     d["state"] = status.state.value
     d["log"] = list(status.log)
-    return d
+    return MissionOut.model_validate(d)
 
 
 def runner_of(request: Request, console: Console) -> MissionRunner:
@@ -82,9 +82,18 @@ def runner_of(request: Request, console: Console) -> MissionRunner:
     return runner
 
 
-@router.get("/missions/schema", summary="JSON schema of a mission document")
-def get_schema(console: ConsoleDep, who: PrincipalDep) -> dict[str, Any]:
-    return mission_schema()
+class JSONSchemaResponse(JSONResponse):
+    media_type = "application/schema+json"
+
+
+@router.get(
+    "/missions/schema",
+    summary="JSON schema of a mission document",
+    response_class=JSONSchemaResponse,
+)
+def get_schema(console: ConsoleDep, who: PrincipalDep) -> JSONSchemaResponse:
+    """A JSON Schema document (media type application/schema+json), not an API model."""
+    return JSONSchemaResponse(mission_schema())
 
 
 @router.post(
@@ -105,7 +114,7 @@ async def post_mission(
     console: ConsoleDep,
     who: OperatorDep,
     body: dict[str, Any] = Body(..., description="a mission document (see /missions/schema)"),  # noqa: B008
-) -> Any:
+) -> MissionOut | JSONResponse:
     try:
         mission = parse_mission(body)
     except MissionInvalid as exc:
@@ -123,14 +132,16 @@ async def post_mission(
 
 
 @router.get("/missions", response_model=list[MissionOut], summary="Recent missions")
-async def list_missions(request: Request, console: ConsoleDep, who: PrincipalDep) -> Any:
+async def list_missions(
+    request: Request, console: ConsoleDep, who: PrincipalDep
+) -> list[MissionOut]:
     return [_out(s) for s in runner_of(request, console).list()]
 
 
 @router.get("/missions/{mission_id}", response_model=MissionOut, summary="A mission's progress")
 async def get_mission(
     mission_id: str, request: Request, console: ConsoleDep, who: PrincipalDep
-) -> Any:
+) -> MissionOut:
     try:
         return _out(runner_of(request, console).status(mission_id))
     except MissionNotFound as exc:
@@ -142,7 +153,7 @@ async def get_mission(
 )
 async def cancel_mission(
     mission_id: str, request: Request, console: ConsoleDep, who: OperatorDep
-) -> Any:
+) -> MissionOut:
     try:
         status = await runner_of(request, console).cancel(mission_id, f"cancelled by {who.name}")
     except MissionNotFound as exc:
@@ -156,7 +167,7 @@ async def cancel_mission(
 )
 async def resume_mission(
     mission_id: str, request: Request, console: ConsoleDep, who: OperatorDep
-) -> Any:
+) -> MissionOut:
     console.lease.ensure(who)
     try:
         status = runner_of(request, console).resume(mission_id)

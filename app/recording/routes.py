@@ -41,6 +41,17 @@ class RunOut(BaseModel):
     recording: bool
 
 
+class RunEventOut(BaseModel):
+    """One recorded event: an operator command with its answer, a mission step, a sim control."""
+
+    id: int
+    t_s: float | None
+    wall_time_s: float
+    kind: str
+    source: str
+    payload: dict[str, Any]
+
+
 class RecorderHealthOut(BaseModel):
     ok: bool
     recording: bool
@@ -66,8 +77,8 @@ def _active_run(console: Console) -> int | None:
     return rec.run_id if rec is not None and rec.health().recording else None
 
 
-def _out(info: RunInfo, active: int | None) -> dict[str, Any]:
-    return {**info.as_dict(), "recording": info.id == active}
+def _out(info: RunInfo, active: int | None) -> RunOut:
+    return RunOut.model_validate({**info.as_dict(), "recording": info.id == active})
 
 
 def _get(store: RunStore, run_id: int) -> RunInfo:
@@ -78,36 +89,40 @@ def _get(store: RunStore, run_id: int) -> RunInfo:
 
 
 @router.get("/recording", response_model=RecorderHealthOut, summary="Recorder health")
-def get_recording(console: ConsoleDep, who: PrincipalDep) -> dict[str, Any]:
+def get_recording(console: ConsoleDep, who: PrincipalDep) -> RecorderHealthOut:
     rec = recorder_of(console.runtime)
     if rec is None:
         raise HTTPException(404, "this console does not record (no recorder attached)")
-    return dataclasses.asdict(rec.health())
+    return RecorderHealthOut.model_validate(dataclasses.asdict(rec.health()))
 
 
 @router.get("/runs", response_model=list[RunOut], summary="Recorded runs, oldest first")
-def list_runs(console: ConsoleDep, who: PrincipalDep) -> list[dict[str, Any]]:
+def list_runs(console: ConsoleDep, who: PrincipalDep) -> list[RunOut]:
     active = _active_run(console)
     return [_out(r, active) for r in store_of(console).list_runs()]
 
 
 @router.get("/runs/{run_id}", response_model=RunOut, summary="One run's metadata")
-def get_run(run_id: int, console: ConsoleDep, who: PrincipalDep) -> dict[str, Any]:
+def get_run(run_id: int, console: ConsoleDep, who: PrincipalDep) -> RunOut:
     return _out(_get(store_of(console), run_id), _active_run(console))
 
 
-@router.get("/runs/{run_id}/events", summary="A run's operator commands and mission events")
+@router.get(
+    "/runs/{run_id}/events",
+    response_model=list[RunEventOut],
+    summary="A run's operator commands and mission events",
+)
 def get_events(
     run_id: int,
     console: ConsoleDep,
     who: PrincipalDep,
     t0: Annotated[float | None, Query(allow_inf_nan=False)] = None,
     t1: Annotated[float | None, Query(allow_inf_nan=False)] = None,
-) -> list[dict[str, Any]]:
+) -> list[RunEventOut]:
     store = store_of(console)
     _get(store, run_id)
     try:
-        return store.events(run_id, t0, t1)
+        return [RunEventOut.model_validate(e) for e in store.events(run_id, t0, t1)]
     except ValueError as exc:
         raise HTTPException(422, str(exc)) from None
 
@@ -115,6 +130,7 @@ def get_events(
 @router.get(
     "/runs/{run_id}/export",
     summary="Download a run's ticks in [t0, t1] (run time t_s) as CSV or Parquet",
+    response_class=Response,
     responses={200: {"content": {"text/csv": {}, "application/vnd.apache.parquet": {}}}},
 )
 def export_run(

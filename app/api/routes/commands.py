@@ -20,18 +20,18 @@ REFUSALS: dict[int | str, dict[str, Any]] = {
 }
 
 
-def _out(result: CommandResult) -> dict[str, Any]:
-    return {"accepted": result.accepted, "reason": result.reason, "t_s": result.t_s}
+def _out(result: CommandResult) -> CommandOut:
+    return CommandOut(accepted=result.accepted, reason=result.reason, t_s=result.t_s)
 
 
 @router.put("/mode", response_model=CommandOut, responses=REFUSALS, summary="Set the feeder mode")
-async def put_mode(body: ModeIn, console: ConsoleDep, who: OperatorDep) -> dict[str, Any]:
+async def put_mode(body: ModeIn, console: ConsoleDep, who: OperatorDep) -> CommandOut:
     cmd = SetMode(mode=body.mode, target_length_m=body.target_length_m, source=who.name)
     return _out(await console.command(who, "mode", body.model_dump(mode="json"), cmd))
 
 
 @router.put("/targets", response_model=CommandOut, responses=REFUSALS, summary="Set targets")
-async def put_targets(body: TargetsIn, console: ConsoleDep, who: OperatorDep) -> dict[str, Any]:
+async def put_targets(body: TargetsIn, console: ConsoleDep, who: OperatorDep) -> CommandOut:
     cmd = SetTargets(
         gap_override_m=body.gap_override_m,
         clear_gap_override=body.clear_gap_override,
@@ -45,7 +45,7 @@ async def put_targets(body: TargetsIn, console: ConsoleDep, who: OperatorDep) ->
 @router.post(
     "/release", response_model=CommandOut, responses=REFUSALS, summary="Pay out a cable length"
 )
-async def post_release(body: ReleaseIn, console: ConsoleDep, who: OperatorDep) -> dict[str, Any]:
+async def post_release(body: ReleaseIn, console: ConsoleDep, who: OperatorDep) -> CommandOut:
     cmd = Release(length_m=body.length_m, speed_m_s=body.speed_m_s, source=who.name)
     return _out(await console.command(who, "release", body.model_dump(mode="json"), cmd))
 
@@ -56,5 +56,5 @@ async def post_release(body: ReleaseIn, console: ConsoleDep, who: OperatorDep) -
     responses={401: REFUSALS[401], 503: REFUSALS[503]},
     summary="STOP: feeder to hold (any authenticated role, no lease needed)",
 )
-async def post_stop(console: ConsoleDep, who: PrincipalDep) -> dict[str, Any]:
+async def post_stop(console: ConsoleDep, who: PrincipalDep) -> CommandOut:
     return _out(await console.command(who, "stop", None, Stop(source=who.name)))

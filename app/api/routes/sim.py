@@ -9,7 +9,7 @@ from fastapi import APIRouter
 
 from app.api.deps import ConsoleDep, OperatorDep
 from app.api.errors import InvalidValue
-from app.api.schemas import ErrorOut, SetpointIn, SimCurrentIn, SimRovIn, ThrustIn
+from app.api.schemas import ErrorOut, SetpointIn, SimAppliedOut, SimCurrentIn, SimRovIn, ThrustIn
 from app.runtime.api import NotSimulated
 from controller.signals import RovSetpoint, RovThrust
 
@@ -20,8 +20,10 @@ RESPONSES: dict[int | str, dict[str, Any]] = {
 }
 
 
-@router.put("/rov", responses=RESPONSES, summary="Drive the simulated ROV")
-async def put_rov(body: SimRovIn, console: ConsoleDep, who: OperatorDep) -> dict[str, Any]:
+@router.put(
+    "/rov", response_model=SimAppliedOut, responses=RESPONSES, summary="Drive the simulated ROV"
+)
+async def put_rov(body: SimRovIn, console: ConsoleDep, who: OperatorDep) -> SimAppliedOut:
     dump = body.model_dump(mode="json")
     try:
         console.lease.ensure(who)
@@ -51,11 +53,16 @@ async def put_rov(body: SimRovIn, console: ConsoleDep, who: OperatorDep) -> dict
         console.audit.record(who, "sim.rov", dump, False, 409, str(exc))
         raise
     console.audit.record(who, "sim.rov", dump, True, 200)
-    return {"accepted": True, **dump}
+    return SimAppliedOut(accepted=True, applied=dump)
 
 
-@router.put("/current", responses=RESPONSES, summary="Set the uniform water current")
-async def put_current(body: SimCurrentIn, console: ConsoleDep, who: OperatorDep) -> dict[str, Any]:
+@router.put(
+    "/current",
+    response_model=SimAppliedOut,
+    responses=RESPONSES,
+    summary="Set the uniform water current",
+)
+async def put_current(body: SimCurrentIn, console: ConsoleDep, who: OperatorDep) -> SimAppliedOut:
     dump = body.model_dump(mode="json")
     try:
         console.lease.ensure(who)
@@ -67,4 +74,4 @@ async def put_current(body: SimCurrentIn, console: ConsoleDep, who: OperatorDep)
         console.audit.record(who, "sim.current", dump, False, 409, str(exc))
         raise
     console.audit.record(who, "sim.current", dump, True, 200)
-    return {"accepted": True, **dump}
+    return SimAppliedOut(accepted=True, applied=dump)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import time
-from typing import Any
 
 from fastapi import APIRouter, Query
 
@@ -11,6 +10,8 @@ from app.api.deps import ConsoleDep, OperatorDep, PrincipalDep
 from app.api.errors import InvalidValue
 from app.api.schemas import (
     AlarmAckIn,
+    AlarmAckOut,
+    AuditEntryOut,
     ConsoleInfoOut,
     HealthOut,
     StateOut,
@@ -24,72 +25,77 @@ router = APIRouter(tags=["status"])
 
 
 @router.get("/health", response_model=HealthOut, summary="Liveness of the loop (no token needed)")
-def health(console: ConsoleDep) -> dict[str, Any]:
+def health(console: ConsoleDep) -> HealthOut:
     try:
         snap = console.runtime.latest()
     except LookupError:
-        return {
-            "status": "degraded",
-            "plant_kind": console.runtime.plant_kind,
-            "seq": -1,
-            "t_s": 0.0,
-            "failsafe": True,
-            "tick_age_s": 0.0,
-        }
+        return HealthOut(
+            status="degraded",
+            plant_kind=console.runtime.plant_kind,
+            seq=-1,
+            t_s=0.0,
+            failsafe=True,
+            tick_age_s=0.0,
+        )
     age = max(0.0, time.time() - snap.wall_time_s)
     # degraded when the loop has not published for 5 periods or the core holds on a fail-safe
     stale = age > 5.0 / max(console.settings.loop_hz, 1e-9)
-    return {
-        "status": "degraded" if stale or snap.status.failsafe else "ok",
-        "plant_kind": snap.plant_kind,
-        "seq": snap.seq,
-        "t_s": snap.t_s,
-        "failsafe": bool(snap.status.failsafe),
-        "tick_age_s": age,
-    }
+    return HealthOut(
+        status="degraded" if stale or snap.status.failsafe else "ok",
+        plant_kind=snap.plant_kind,
+        seq=snap.seq,
+        t_s=snap.t_s,
+        failsafe=bool(snap.status.failsafe),
+        tick_age_s=age,
+    )
 
 
 @router.get("/state", response_model=StateOut, summary="Newest state of the loop")
-def state(console: ConsoleDep, who: PrincipalDep) -> dict[str, Any]:
+def state(console: ConsoleDep, who: PrincipalDep) -> StateOut:
     del who
-    return state_dict(console.runtime.latest(), console.acked_alarms)
+    return StateOut.model_validate(state_dict(console.runtime.latest(), console.acked_alarms))
 
 
 @router.get("/info", response_model=ConsoleInfoOut, summary="What the dashboard needs to start")
-def info(console: ConsoleDep, who: PrincipalDep) -> dict[str, Any]:
+def info(console: ConsoleDep, who: PrincipalDep) -> ConsoleInfoOut:
     del who
     s = console.settings
-    return {
-        "plant_kind": console.runtime.plant_kind,
-        "viewer_url": console.viewer_url,
-        "ws_rate_hz": s.ws_rate_hz,
-        "release_confirm_s": s.release_confirm_s,
-        "lease_timeout_s": s.lease_timeout_s,
-        "modes": [m.value for m in Mode if m is not Mode.RELEASE],
-        "trajectories": console.trajectories,
-    }
+    return ConsoleInfoOut(
+        plant_kind=console.runtime.plant_kind,
+        viewer_url=console.viewer_url,
+        ws_rate_hz=s.ws_rate_hz,
+        release_confirm_s=s.release_confirm_s,
+        lease_timeout_s=s.lease_timeout_s,
+        modes=[m.value for m in Mode if m is not Mode.RELEASE],
+        trajectories=console.trajectories,
+    )
 
 
 @router.get("/whoami", response_model=WhoAmIOut, summary="The caller's role and session")
-def whoami(who: PrincipalDep) -> dict[str, Any]:
-    return {
-        "role": who.role.value,
-        "session": who.session,
-        "session_tag": who.session_tag,
-        "name": who.name,
-    }
+def whoami(who: PrincipalDep) -> WhoAmIOut:
+    return WhoAmIOut(
+        role=who.role.value, session=who.session, session_tag=who.session_tag, name=who.name
+    )
 
 
-@router.get("/audit", summary="The newest audit log entries (operator only)")
+@router.get(
+    "/audit",
+    response_model=list[AuditEntryOut],
+    summary="The newest audit log entries (operator only)",
+)
 def audit(
     console: ConsoleDep, who: OperatorDep, n: int = Query(50, ge=1, le=1000)
-) -> list[dict[str, Any]]:
+) -> list[AuditEntryOut]:
     del who
-    return console.audit.tail(n)
+    return [AuditEntryOut.model_validate(e) for e in console.audit.tail(n)]
 
 
-@router.post("/alarms/ack", summary="Acknowledge an active alarm for everybody (operator)")
-def ack_alarm(body: AlarmAckIn, console: ConsoleDep, who: OperatorDep) -> dict[str, Any]:
+@router.post(
+    "/alarms/ack",
+    response_model=AlarmAckOut,
+    summary="Acknowledge an active alarm for everybody (operator)",
+)
+def ack_alarm(body: AlarmAckIn, console: ConsoleDep, who: OperatorDep) -> AlarmAckOut:
     snap = console.runtime.latest()
     active = {alarm_key(str(a.code), a.since_t_s) for a in snap.status.alarms}
     key = alarm_key(body.code, body.since_t_s)
@@ -98,4 +104,4 @@ def ack_alarm(body: AlarmAckIn, console: ConsoleDep, who: OperatorDep) -> dict[s
         raise InvalidValue(("code",), f"no active alarm {body.code} since {body.since_t_s}")
     console.acknowledge(key, who)
     console.audit.record(who, "alarm.ack", body.model_dump(), True, 200)
-    return {"acknowledged": key, "by": who.name}
+    return AlarmAckOut(acknowledged=key, by=who.name)
