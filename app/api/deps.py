@@ -31,6 +31,7 @@ from app.api.auth import (
 )
 from app.api.edge import bearer_token
 from app.api.errors import CommandRefused, TickTimeout, VersionConflict
+from app.api.frames import FrameCache
 from app.api.settings import Settings
 from app.runtime.api import RuntimeAPI
 from controller.commands import CommandResult, OperatorCommand, Stop
@@ -90,6 +91,7 @@ class Console:
     trajectories: list[str] = field(default_factory=list)
     viewer_url: str | None = None
     sessions: SessionBook = field(default_factory=SessionBook)
+    frames: FrameCache = field(default_factory=FrameCache)  # shared by the telemetry sockets
     acked_alarms: dict[str, str] = field(default_factory=dict)  # alarm_key -> who
     ack_version: int = 0
 

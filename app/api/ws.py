@@ -19,56 +19,32 @@ import asyncio
 import contextlib
 import dataclasses
 import json
-from typing import Any
 
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 
-from app.api.deps import WS_CLOSE_GOING_AWAY, Console, ws_accept
+from app.api.deps import WS_CLOSE_GOING_AWAY, ws_accept
 from app.api.schemas import state_dict
-from app.runtime.api import RuntimeSnapshot
+from app.runtime.api import SubscriptionClosed
 
 router = APIRouter(tags=["telemetry"])
 
 ACK_WINDOW = 2
 
 
-class FrameCache:
-    """The JSON text of the newest frame, built once per (tick, lease state)."""
-
-    def __init__(self) -> None:
-        self._key: tuple[Any, ...] | None = None
-        self._text = ""
-        self.encoded = 0
-
-    def frame(self, snap: RuntimeSnapshot, console: Console) -> str:
-        view = console.lease.view()
-        key = (snap.seq, view.holder_tag, view.requested_by, console.ack_version)
-        if key != self._key:
-            lease = dataclasses.asdict(view)
-            lease.pop("silent_s", None)  # changes every call: not part of a shared frame
-            lease.pop("you_hold_it", None)  # per client: compare holder_tag with session_tag
-            self._text = json.dumps(
-                {
-                    "type": "frame",
-                    "seq": snap.seq,
-                    "ts": snap.wall_time_s,
-                    "state": state_dict(snap, console.acked_alarms),
-                    "lease": lease,
-                },
-                allow_nan=False,
-                separators=(",", ":"),
-            )
-            self._key = key
-            self.encoded += 1
-        return self._text
+MAX_CLIENT_MESSAGE = 200  # bytes: {"type":"ack","seq":N} or {"type":"ping"}
 
 
-def frame_cache(console: Console) -> FrameCache:
-    cache = getattr(console, "_frame_cache", None)
-    if cache is None:
-        cache = FrameCache()
-        console._frame_cache = cache  # type: ignore[attr-defined]
-    return cache
+def client_message_type(text: str) -> str | None:
+    """The ``type`` of a client message (``"ack"`` or ``"ping"``), None for anything else:
+    too long, not JSON, not an object, or another type (ignored, the stream goes on)."""
+    if len(text) > MAX_CLIENT_MESSAGE:
+        return None
+    try:
+        msg = json.loads(text)
+    except ValueError:
+        return None
+    kind = msg.get("type") if isinstance(msg, dict) else None
+    return kind if kind in ("ack", "ping") else None
 
 
 @router.websocket("/ws/telemetry")
@@ -83,7 +59,7 @@ async def telemetry(websocket: WebSocket) -> None:
     # own rate (a hardware rig's configuration may set it), not the setting
     loop_hz = runtime.latest().loop.loop_hz or console.settings.loop_hz
     ticks_per_frame = max(1.0, loop_hz / console.settings.ws_rate_hz)
-    cache = frame_cache(console)
+    cache = console.frames
     flow = websocket.query_params.get("ack") in ("1", "true")
     inflight = 0
     acked = asyncio.Event()
@@ -97,12 +73,11 @@ async def telemetry(websocket: WebSocket) -> None:
             except (WebSocketDisconnect, KeyError, RuntimeError):
                 return
             console.lease.touch(who)
-            if len(msg) > 200:
-                continue
-            if '"ack"' in msg:
+            kind = client_message_type(msg)
+            if kind == "ack":
                 inflight = max(0, inflight - 1)
                 acked.set()
-            elif '"ping"' in msg:
+            elif kind == "ping":
                 with contextlib.suppress(Exception):
                     await websocket.send_text('{"type":"pong"}')
 
@@ -141,16 +116,16 @@ async def telemetry(websocket: WebSocket) -> None:
             snap = nxt.result()
             if snap.seq < next_seq - 1e-9:
                 continue  # not due yet at this rate: skip the tick
-            await websocket.send_text(cache.frame(snap, console))
+            await websocket.send_text(
+                cache.frame(snap, console.lease, console.acked_alarms, console.ack_version)
+            )
             inflight += 1
             # phase-locked to the ticks: the next frame ticks_per_frame ticks after this one
             # (fractional steps average out); a client that fell behind resynchronises
             next_seq = max(next_seq + ticks_per_frame, snap.seq + 0.5 * ticks_per_frame)
     except (WebSocketDisconnect, RuntimeError, ConnectionError):
         pass
-    except Exception as exc:  # the runtime stopped (SubscriptionClosed) or the socket broke
-        if type(exc).__name__ != "SubscriptionClosed":
-            raise
+    except SubscriptionClosed:  # the runtime stopped
         with contextlib.suppress(Exception):
             await websocket.close(code=WS_CLOSE_GOING_AWAY, reason="runtime stopped")
     finally:

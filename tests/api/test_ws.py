@@ -20,7 +20,7 @@ from starlette.websockets import WebSocketDisconnect
 
 from app.api.main import create_app
 from app.api.settings import Settings
-from app.api.ws import ACK_WINDOW
+from app.api.ws import ACK_WINDOW, client_message_type
 from tests.api.helpers import OPERATOR, VIEWER, VW
 from tests.api.live_server import free_port, live_server
 
@@ -174,3 +174,19 @@ def test_a_binary_message_ends_that_stream_only(client: TestClient) -> None:
                 ws.receive_json()
     with client.websocket_connect(f"/api/v1/ws/telemetry?token={VIEWER}") as ws:
         assert ws.receive_json()["type"] == "snapshot"
+
+
+@pytest.mark.parametrize(
+    ("text", "kind"),
+    [
+        ('{"type":"ack","seq":3}', "ack"),
+        ('{"type": "ping"}', "ping"),
+        ('{"type":"pingpong"}', None),  # sniffing '"ping"' in the text took this for a ping
+        ('{"note":"not an \\"ack\\""}', None),  # ... and this for an ack
+        ("[1, 2]", None),
+        ("not json", None),
+        ('{"type":"ack","pad":"' + "x" * 300 + '"}', None),
+    ],
+)
+def test_client_messages_are_parsed_not_sniffed(text: str, kind: str | None) -> None:
+    assert client_message_type(text) == kind
