@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import importlib
 import importlib.metadata
 import logging
 from collections.abc import AsyncIterator, Callable, Sequence
@@ -31,8 +30,15 @@ from app.api.routes import commands, lease, sim, status
 from app.api.routes import config as config_routes
 from app.api.settings import Settings
 from app.api.ws import router as ws_router
+from app.missions import routes as missions_routes
+from app.recording import replay
+from app.recording import routes as recording_routes
+from app.recording.recorder import recorder_for
+from app.recording.wiring import RecordedRuntime
 from app.runtime.api import RuntimeAPI
 from controller.commands import Stop
+from controller.config import ControllerConfig
+from controller.trajectories import TRAJECTORIES
 
 log = logging.getLogger(__name__)
 
@@ -106,20 +112,6 @@ def cached_gap_table(vsystem: Any, cache_dir: Path) -> Any:
     return table
 
 
-def _trajectory_names() -> list[str]:
-    try:
-        from controller.trajectories import TRAJECTORIES
-    except ImportError:
-        return []
-    return sorted(TRAJECTORIES)
-
-
-def _config_type() -> Any:
-    from controller.config import ControllerConfig
-
-    return ControllerConfig
-
-
 async def _apply_persisted_config(console: Console, config_type: Any) -> None:
     store = console.config_store
     try:
@@ -156,30 +148,11 @@ async def _lease_watchdog(console: Console) -> None:
             console.audit.record(who, "lease.expired+stop", None, False, 503, f"{reason}: {exc}")
 
 
-def _recorded(runtime: Any, settings: Settings) -> Any:
+def _recorded(runtime: RuntimeAPI, settings: Settings) -> RuntimeAPI:
     """Wrap the runtime in the recorder (app.recording) unless disabled or already wrapped."""
-    if not settings.record or not callable(getattr(runtime, "add_observer", None)):
-        return runtime
-    try:
-        from app.recording.recorder import recorder_for
-        from app.recording.wiring import RecordedRuntime
-    except ImportError:
-        return runtime
-    if isinstance(runtime, RecordedRuntime):
+    if not settings.record or isinstance(runtime, RecordedRuntime):
         return runtime
     return RecordedRuntime(runtime, recorder_for(runtime, settings.data_dir))
-
-
-def _optional_routers() -> list[APIRouter]:
-    """The recordings and missions REST routers, when those packages are part of the build."""
-    routers: list[APIRouter] = []
-    for module_name in ("app.recording.routes", "app.recording.replay", "app.missions.routes"):
-        try:
-            module = importlib.import_module(module_name)
-        except ImportError:
-            continue
-        routers.append(module.router)
-    return routers
 
 
 def create_app(
@@ -191,7 +164,7 @@ def create_app(
     `extra_routers` are mounted under /api/v1 (they may use `app.api.deps`)."""
     settings = (settings or Settings()).with_tokens()
     factory = runtime_factory or default_runtime_factory
-    config_type = _config_type()
+    config_type = ControllerConfig
     assert settings.operator_token is not None and settings.viewer_token is not None
     tokens = TokenAuthority(
         settings.operator_token.get_secret_value(), settings.viewer_token.get_secret_value()
@@ -214,7 +187,7 @@ def create_app(
             lease=ControlLease(settings.lease_timeout_s),
             audit=AuditLog(settings.data_dir / "audit.jsonl"),
             config_store=ConfigStore(settings.data_dir / "controller-config.json"),
-            trajectories=_trajectory_names() if runtime.plant_kind == "sim" else [],
+            trajectories=sorted(TRAJECTORIES) if runtime.plant_kind == "sim" else [],
             viewer_url=settings.resolved_viewer_url() if settings.viewer_enabled else None,
         )
         scene: Any = None
@@ -269,8 +242,8 @@ def create_app(
     api.include_router(ws_router)
     app.include_router(api)
 
-    for router in (*_optional_routers(), *extra_routers):  # before the static files
-        app.include_router(router, prefix="/api/v1")
+    for router in (recording_routes.router, replay.router, missions_routes.router, *extra_routers):
+        app.include_router(router, prefix="/api/v1")  # before the static files
 
     @app.get("/register_service", include_in_schema=False)
     def _register_service() -> dict[str, str]:
