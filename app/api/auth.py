@@ -25,6 +25,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from app.jsonable import to_jsonable
+
 
 class Role(enum.StrEnum):
     OPERATOR = "operator"
@@ -231,14 +233,6 @@ class ControlLease:
             return None
 
 
-def _json_default(value: Any) -> Any:
-    if isinstance(value, enum.Enum):
-        return value.value
-    if isinstance(value, Path):
-        return str(value)
-    return repr(value)
-
-
 class AuditLog:
     """Append-only JSONL file: one line per command (who, what, when, accepted/refused)."""
 
@@ -271,7 +265,7 @@ class AuditLog:
             "status": status,
             "reason": reason,
         }
-        line = json.dumps(entry, default=_json_default, allow_nan=False, sort_keys=True)
+        line = json.dumps(to_jsonable(entry), allow_nan=False, sort_keys=True)
         with self._lock, self.path.open("a", encoding="utf-8") as fh:
             fh.write(line + "\n")
             fh.flush()

@@ -7,13 +7,12 @@ static sanity limits (422); limits that depend on the state or the controller co
 
 from __future__ import annotations
 
-import dataclasses
-import enum
 import math
 from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from app.jsonable import to_jsonable
 from controller.commands import Mode
 from controller.params import FeederParams, VSystemParams
 
@@ -278,24 +277,9 @@ def finite_or_none(x: Any) -> float | None:
 
 
 def plain(value: Any) -> Any:
-    """Dataclasses/enums/tuples to JSON-safe values (non-finite floats become None)."""
-    if value is None or isinstance(value, bool | int | str):
-        return value.value if isinstance(value, enum.Enum) else value
-    if isinstance(value, enum.Enum):
-        return value.value
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        out = {f.name: plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
-        out["kind"] = type(value).__name__
-        return out
-    if isinstance(value, dict):
-        return {str(k): plain(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [plain(v) for v in value]
-    if hasattr(value, "tolist"):
-        return plain(value.tolist())
-    return str(value)
+    """JSON-safe values for the API: non-finite floats become None, dataclasses are tagged by
+    their class under ``kind`` (app.jsonable, the one conversion)."""
+    return to_jsonable(value, tag="kind")
 
 
 def alarm_key(code: str, since_t_s: float | None) -> str:

@@ -15,8 +15,6 @@ from __future__ import annotations
 
 import collections
 import contextlib
-import dataclasses
-import enum
 import json
 import logging
 import math
@@ -28,6 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from app.jsonable import to_jsonable
 from app.recording import schema
 from app.runtime.api import RuntimeSnapshot
 from controller.commands import CommandResult
@@ -49,32 +48,9 @@ def tetherctl_version() -> str:
         return "unknown"
 
 
-def to_jsonable(value: Any) -> Any:
-    """Dataclasses, enums, tuples, numpy scalars/arrays -> JSON-compatible values."""
-    if value is None or isinstance(value, bool | int | str):
-        return value
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, enum.Enum):
-        return value.value
-    if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        out = {f.name: to_jsonable(getattr(value, f.name)) for f in dataclasses.fields(value)}
-        out.setdefault("type", type(value).__name__)
-        return out
-    if isinstance(value, dict):
-        return {str(k): to_jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple | set | frozenset):
-        return [to_jsonable(v) for v in value]
-    if isinstance(value, Path):
-        return str(value)
-    tolist = getattr(value, "tolist", None)
-    if callable(tolist):  # numpy
-        return to_jsonable(tolist())
-    return repr(value)
-
-
 def dumps(value: Any) -> str:
-    return json.dumps(to_jsonable(value), allow_nan=False, sort_keys=True)
+    """Event payloads and configurations as stored: dataclasses tagged by ``type``."""
+    return json.dumps(to_jsonable(value, tag="type"), allow_nan=False, sort_keys=True)
 
 
 @dataclass(frozen=True, slots=True)
@@ -250,7 +226,7 @@ class Recorder:
         """An operator command and the core's answer (kind 'command')."""
         cmd = result.command
         payload = {
-            "command": to_jsonable(cmd),
+            "command": to_jsonable(cmd, tag="type"),
             "accepted": result.accepted,
             "reason": result.reason,
         }
