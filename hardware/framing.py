@@ -12,6 +12,7 @@ buffer. It never raises on any input.
 
 from __future__ import annotations
 
+import binascii
 import re
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
@@ -37,13 +38,9 @@ _FIRMWARE_RE = re.compile(rb"[A-Za-z0-9_.\-]{1,24}\Z")
 
 
 def crc16_ccitt(data: bytes, crc: int = 0xFFFF) -> int:
-    """CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF, no reflection, no final xor)."""
-    for byte in data:
-        crc ^= byte << 8
-        for _ in range(8):
-            crc = ((crc << 1) ^ 0x1021) if crc & 0x8000 else (crc << 1)
-            crc &= 0xFFFF
-    return crc
+    """CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF, no reflection, no final xor): the
+    standard library's ``binascii.crc_hqx`` started at 0xFFFF."""
+    return binascii.crc_hqx(data, crc)
 
 
 # --- frame types ------------------------------------------------------------------------------

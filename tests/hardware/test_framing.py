@@ -66,6 +66,23 @@ def test_crc_check_value() -> None:
     assert crc16_ccitt(b"123456789") == 0x29B1
 
 
+def _crc16_bitwise(data: bytes) -> int:
+    """The textbook shift-register CRC-16/CCITT-FALSE, as the firmware computes it."""
+    crc = 0xFFFF
+    for byte in data:
+        crc ^= byte << 8
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x1021) if crc & 0x8000 else (crc << 1)
+            crc &= 0xFFFF
+    return crc
+
+
+@FUZZ
+@given(st.binary(max_size=120))
+def test_crc_matches_the_bitwise_register(data: bytes) -> None:
+    assert crc16_ccitt(data) == _crc16_bitwise(data)
+
+
 def test_hand_built_frame_decodes() -> None:
     body = b"TCCMD,1,7,-250,1,0"
     line = b"$" + body + b"*%04X\r\n" % crc16_ccitt(body)
