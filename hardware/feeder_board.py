@@ -13,6 +13,7 @@ pyserial is imported lazily (in :meth:`SerialFeederBoard.open`).
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import math
 import threading
@@ -173,10 +174,11 @@ class SerialFrameLink:
             except Exception as exc:  # SerialException / OSError: port vanished
                 self._lost(f"read failed: {exc}")
                 continue
+            now = self.clock()
             if data:
-                now = self.clock()
                 for frame in self.decoder.feed(data):
                     self._on_frame(frame, now)
+            self._poll(ser, now)
 
     def _write_loop(self) -> None:
         while not self._stop.is_set():
@@ -187,6 +189,7 @@ class SerialFrameLink:
             ser = self._serial
             if command is None or ser is None:
                 continue  # nothing to send, or the port is down: commands are not queued
+            command = self._outgoing(command)
             try:
                 ser.write(self._command_line(command))
                 self.commands_sent += 1
@@ -211,12 +214,23 @@ class SerialFrameLink:
         return framing.encode(frame)
 
     def _hello(self) -> bytes:
-        """What is sent on every (re)open: the configuration and a ping."""
-        cfg = ConfigFrame(self._tx_seq, self.ticks_per_rev, self.watchdog_ms, self.rate_hz)
-        self._tx_seq = framing.seq_next(self._tx_seq)
+        """What is sent on every (re)open: a ping (the feeder board adds its configuration)."""
         ping = PingFrame(self._tx_seq)
         self._tx_seq = framing.seq_next(self._tx_seq)
-        return framing.encode(cfg) + framing.encode(ping)
+        return framing.encode(ping)
+
+    def _opened(self) -> None:
+        """The port has just been (re)opened and greeted (called under the lock)."""
+        self._state = LinkState.OPEN
+        self._detail = f"open {self.port}"
+
+    def _poll(self, ser: Any, now: float) -> None:
+        """Called by the reader thread after every read (about every 20 ms)."""
+        del ser, now
+
+    def _outgoing(self, command: FeederCommand) -> FeederCommand:
+        """The command the writer actually sends for ``command``."""
+        return command
 
     def _try_open(self) -> bool:
         try:
@@ -241,9 +255,8 @@ class SerialFrameLink:
                 self.reconnects += 1
             self._ever_open = True
             self._serial = ser
-            self._state = LinkState.OPEN
-            self._detail = f"open {self.port}"
             self._last_board_seq = None  # the board may have rebooted
+            self._opened()
         return True
 
     def _lost(self, detail: str) -> None:
@@ -281,9 +294,33 @@ class SerialFrameLink:
         return self._seq_base
 
 
+CONFIG_FIELDS = ("ticks_per_rev", "watchdog_ms", "rate_hz")
+
+
 class SerialFeederBoard(SerialFrameLink):
     """The feeder board behind a serial port (``/dev/ttyACM0``, a pty, or a pyserial URL);
-    implements :class:`hardware.interfaces.FeederDriver`."""
+    implements :class:`hardware.interfaces.FeederDriver`.
+
+    On every (re)open it sends TCCFG and runs only once the board's TCCFA has echoed it field
+    by field (repeated every ``config_retry_s`` until answered). Until then (state
+    CONNECTING), and for good after a differing ack or a TCNAK of the request (state FAULT,
+    the detail naming the field and both values, latched until the port is reopened), no
+    feedback is published (the last sample only ages, so the core's staleness check holds the
+    feeder, with the reason in this link's status) and every command goes out as a hold.
+    """
+
+    def __init__(self, port: str, *, config_retry_s: float = 0.5, **kwargs: Any) -> None:
+        super().__init__(port, **kwargs)
+        if not (math.isfinite(config_retry_s) and config_retry_s > 0):
+            raise ValueError(f"config_retry_s={config_retry_s!r}: must be a positive number")
+        self.config_retry_s = config_retry_s
+        self.configured = False  # the board's TCCFA matched on this connection
+        self.config_fault: str | None = None
+        # seqs of the latest TCCFG sent on this connection (an ack may answer a repeat)
+        self._config_seqs: collections.deque[int] = collections.deque(maxlen=64)
+        self._config_sent_s = -math.inf
+        self.configs_sent = 0
+        self.feedback_unconfigured = 0  # TCFB frames withheld before a matching TCCFA
 
     def read(self) -> FeederFeedback | None:
         with self._lock:
@@ -298,14 +335,95 @@ class SerialFeederBoard(SerialFrameLink):
             self._pending = command
             self._wake.notify()
 
+    # --- the configuration handshake (reader thread)
+
+    def _config_frame(self) -> bytes:
+        cfg = ConfigFrame(self._tx_seq, self.ticks_per_rev, self.watchdog_ms, self.rate_hz)
+        self._tx_seq = framing.seq_next(self._tx_seq)
+        self._config_seqs.append(cfg.seq)
+        self._config_sent_s = self.clock()
+        self.configs_sent += 1
+        return framing.encode(cfg)
+
+    def _hello(self) -> bytes:
+        """The configuration and a ping, on every (re)open."""
+        self._config_seqs.clear()
+        return self._config_frame() + super()._hello()
+
+    def _opened(self) -> None:
+        self.configured = False
+        self.config_fault = None
+        self._state = LinkState.CONNECTING
+        self._detail = f"open {self.port}; waiting for the board's TCCFA (config ack)"
+
+    def _poll(self, ser: Any, now: float) -> None:
+        if self.configured or self.config_fault is not None:
+            return
+        if now - self._config_sent_s >= self.config_retry_s:
+            try:
+                ser.write(self._config_frame())
+            except Exception as exc:
+                self._lost(f"write failed: {exc}")
+
+    def _outgoing(self, command: FeederCommand) -> FeederCommand:
+        return command if self.configured else FeederCommand.hold()
+
+    def _on_config_ack(self, ack: ConfigAckFrame) -> None:
+        self.config_ack = ack
+        if self.configured or self.config_fault is not None:
+            return  # judged once per connection (an answer to a repeated TCCFG, or latched)
+        sent = {"ticks_per_rev": self.ticks_per_rev, "watchdog_ms": self.watchdog_ms,
+                "rate_hz": self.rate_hz}  # fmt: skip
+        diffs = [
+            f"{name} sent {sent[name]}, board answered {getattr(ack, name)}"
+            for name in CONFIG_FIELDS
+            if getattr(ack, name) != sent[name]
+        ]
+        if ack.seq not in self._config_seqs:
+            diffs.append(f"seq {ack.seq} answers no TCCFG sent on this connection")
+        with self._lock:
+            if diffs:
+                self._fault(f"board config ack differs from the request: {'; '.join(diffs)}")
+                return
+            self.configured = True
+            self._state = LinkState.OPEN
+            fw = f" firmware {self.firmware}" if self.firmware else ""
+            self._detail = f"open {self.port}{fw}; configured {self._config_text()}"
+
+    def _config_text(self) -> str:
+        return ", ".join(f"{name} {getattr(self, name)}" for name in CONFIG_FIELDS)
+
+    def _fault(self, why: str) -> None:
+        """Refuse to run on this connection (call under the lock)."""
+        self.config_fault = why
+        self._state = LinkState.FAULT
+        self._detail = f"{why}; refusing to run until the port is reopened"
+
     def _on_frame(self, frame: framing.Frame, now: float) -> None:
         if isinstance(frame, FeedbackFrame):
             with self._lock:
+                if not self.configured:
+                    self.feedback_unconfigured += 1
+                    return
                 seq = self._unwrap_seq(frame.seq)
                 if seq is not None:
                     self._latest = feedback_from_frame(frame, now, seq)
         elif isinstance(frame, ConfigAckFrame):
-            self.config_ack = frame
+            self._on_config_ack(frame)
+        elif isinstance(frame, PongFrame):
+            self.firmware = frame.firmware
+            if self.configured:
+                with self._lock:
+                    self._detail = f"open {self.port} firmware {frame.firmware}"
+        elif isinstance(frame, NakFrame):
+            self.naks += 1
+            if frame.seq in self._config_seqs and not self.configured:
+                with self._lock:
+                    if self.config_fault is None:
+                        self._fault(
+                            f"the board refused the configuration (TCNAK code {frame.code}) "
+                            f"{self._config_text()}"
+                        )
         else:
             super()._on_frame(frame, now)
 

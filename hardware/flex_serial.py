@@ -16,7 +16,7 @@ from collections.abc import Callable
 from controller.signals import FlexSample
 from hardware import framing
 from hardware.feeder_board import SerialFactory, SerialFrameLink
-from hardware.framing import FlexFrame, PingFrame
+from hardware.framing import FlexFrame
 
 
 class SerialFlexSensor(SerialFrameLink):
@@ -52,11 +52,6 @@ class SerialFlexSensor(SerialFrameLink):
         with self._lock:
             latest: FlexSample | None = self._latest
             return latest
-
-    def _hello(self) -> bytes:
-        ping = PingFrame(self._tx_seq)
-        self._tx_seq = framing.seq_next(self._tx_seq)
-        return framing.encode(ping)
 
     def _on_frame(self, frame: framing.Frame, now: float) -> None:
         if isinstance(frame, FlexFrame):

@@ -6,13 +6,17 @@ pyserial exactly as it would open ``/dev/ttyACM0``. Behind the protocol sits a m
 the simulated plant's feeder (:class:`PlantFeederBackend`, the world thread steps the plant) or
 a small motor + encoder model of its own (:class:`SimpleFeederMotor`).
 
-Test hooks (``inject_*``) reproduce the faults of issue 5: silence, garbage / corrupted frames,
-encoder stall, fault bits, and the port vanishing (:meth:`PtyPort.vanish` / ``reappear``).
+Test hooks reproduce the faults of issue 5: silence, garbage / corrupted frames, encoder stall,
+fault bits, and the port vanishing (:meth:`PtyPort.vanish` / ``reappear``); and those of issue 10:
+a configuration ack that differs from the request (``config_ack_override``) or never comes
+(``answer_config``), and CRC-valid but absurd feedback (:meth:`~FeederBoardEmulator.inject_absurd`,
+``feedback_override``, also outside the protocol's ranges).
 """
 
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import errno
 import math
 import os
@@ -234,8 +238,21 @@ class FeederBoardEmulator:
         self.encoder_stalled = False
         self.extra_faults = FeederFault.NONE
         self._stall_ticks: int | None = None
+        # configuration faults: a board that answers TCCFG with another configuration in force
+        # (``config_ack_override = {"watchdog_ms": 500}`` applies and acknowledges 500 ms), or
+        # that never answers it (``answer_config = False``, e.g. older firmware)
+        self.config_ack_override: dict[str, int] = {}
+        self.answer_config = True
+        self.nak_config = False  # refuse every TCCFG with TCNAK code 2 (bad value)
+        # implausible but CRC-valid feedback (issue 10 item 7): wire fields replaced as they
+        # are sent (``feedback_override = {"motor_current_ma": 100_000}``; a value outside the
+        # protocol's range is sent anyway, with a valid CRC) and an encoder offset added to
+        # every count from now on (a jump); see :meth:`inject_absurd`
+        self.feedback_override: dict[str, int] = {}
+        self.encoder_offset_ticks = 0
         # observations for tests
         self.commands_received = 0
+        self.configs_received = 0
         self.frames_sent = 0
         self.frames_corrupted = 0
         self.watchdog_trips: list[WatchdogTrip] = []
@@ -262,6 +279,35 @@ class FeederBoardEmulator:
     def watchdog_active(self) -> bool:
         with self._lock:
             return self._watchdog_active
+
+    # --- fault injection
+
+    ABSURD_KINDS = ("line_speed", "current", "supply", "encoder_jump")
+
+    def inject_absurd(self, kind: str, *, wheel_radius_m: float | None = None) -> None:
+        """Send CRC-valid, in-protocol-range but physically absurd feedback from now on
+        (issue 10 item 7): ``line_speed`` 40 m/s (wheel speed 40 / R rad/s), ``current``
+        100 A, ``supply`` 0 V, ``encoder_jump`` one jump of 1e9 ticks. Cleared by
+        :meth:`clear_absurd`."""
+        if kind == "line_speed":
+            radius = wheel_radius_m
+            if radius is None:
+                params = getattr(self.backend, "params", None)
+                radius = params.wheel_radius_m if params is not None else 0.04
+            mrad_s = round(40.0 / radius * 1000.0)
+            self.feedback_override = {**self.feedback_override, "wheel_speed_mrad_s": mrad_s}
+        elif kind == "current":
+            self.feedback_override = {**self.feedback_override, "motor_current_ma": 100_000}
+        elif kind == "supply":
+            self.feedback_override = {**self.feedback_override, "supply_mv": 0}
+        elif kind == "encoder_jump":
+            self.encoder_offset_ticks += 1_000_000_000
+        else:
+            raise ValueError(f"kind={kind!r}: one of {', '.join(self.ABSURD_KINDS)}")
+
+    def clear_absurd(self) -> None:
+        """Back to honest feedback (an encoder jump stays in the count, as on a real board)."""
+        self.feedback_override = {}
 
     # --- the firmware loop
 
@@ -326,15 +372,19 @@ class FeederBoardEmulator:
                     del self.command_log[:5000]
             self.backend.set_command(cmd)
         elif isinstance(frame, ConfigFrame):
-            self.ticks_per_rev = frame.ticks_per_rev
-            self.watchdog_ms = frame.watchdog_ms
-            self.rate_hz = frame.rate_hz
-            self._send(
-                fd,
-                framing.encode(
-                    ConfigAckFrame(frame.seq, frame.ticks_per_rev, frame.watchdog_ms, frame.rate_hz)
-                ),
-            )
+            self.configs_received += 1
+            if not self.answer_config:
+                return
+            if self.nak_config:
+                self._send(fd, framing.encode(framing.NakFrame(frame.seq, framing.NAK_BAD_VALUE)))
+                return
+            ack = ConfigAckFrame(frame.seq, frame.ticks_per_rev, frame.watchdog_ms, frame.rate_hz)
+            if self.config_ack_override:
+                ack = dataclasses.replace(ack, **self.config_ack_override)
+            self.ticks_per_rev = ack.ticks_per_rev
+            self.watchdog_ms = ack.watchdog_ms
+            self.rate_hz = ack.rate_hz
+            self._send(fd, framing.encode(ack))
         elif isinstance(frame, PingFrame):
             self._send(fd, framing.encode(PongFrame(frame.seq, FIRMWARE_ID)))
         # frames only a board sends are ignored (the real firmware does the same)
@@ -359,6 +409,7 @@ class FeederBoardEmulator:
             ticks, speed = self._stall_ticks, 0.0
         else:
             self._stall_ticks = None
+        ticks += self.encoder_offset_ticks
         pwm = 0.0 if (applied.brake or not applied.enable) else applied.pwm
         frame = FeedbackFrame(
             seq=self._seq,
@@ -375,7 +426,10 @@ class FeederBoardEmulator:
         self._seq = framing.seq_next(self._seq)
         if self.silent:
             return
-        line = framing.encode(frame)
+        override = dict(self.feedback_override)
+        if override:
+            frame = FeedbackFrame(**{**_fields(frame), **override})
+        line = encode_unchecked(frame) if override else framing.encode(frame)
         if self.garbage_fraction > 0 and self.rng.random() < self.garbage_fraction:
             line = self._corrupt(line)
             self.frames_corrupted += 1
@@ -405,6 +459,19 @@ class FeederBoardEmulator:
         except OSError as exc:  # nobody reading (buffer full) or port gone
             if exc.errno not in (errno.EAGAIN, errno.EIO, errno.EBADF):
                 raise
+
+
+def _fields(frame: FeedbackFrame) -> dict[str, int]:
+    return {f.name: getattr(frame, f.name) for f in dataclasses.fields(frame)}
+
+
+def encode_unchecked(frame: FeedbackFrame) -> bytes:
+    """A TCFB line with a valid CRC whatever its values (a misbehaving board): unlike
+    :func:`hardware.framing.encode`, fields outside the protocol's ranges are written as they
+    are, so tests can show what the host does with them."""
+    values = [str(v).encode() for v in _fields(frame).values()]
+    body = b",".join([b"TCFB", str(framing.PROTOCOL_VERSION).encode(), *values])
+    return b"$" + body + b"*" + b"%04X" % framing.crc16_ccitt(body) + b"\r\n"
 
 
 def _clamp(value: int, lo: int, hi: int) -> int:

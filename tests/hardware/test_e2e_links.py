@@ -429,3 +429,40 @@ async def _fault_sequence(live: Live) -> None:
         await rt.stop()
     assert live.board.applied == FeederCommand.hold()  # stop leaves the feeder held
     assert rt.tick_errors == 0
+
+
+# --------------------------------------------------------------------------------------------
+# 3. a board whose configuration ack differs from the request: the core never runs it
+# --------------------------------------------------------------------------------------------
+
+
+def test_config_ack_mismatch_holds_the_core_over_real_links(tmp_path: Path) -> None:
+    live = Live(tmp_path)
+    live.board.config_ack_override = {"watchdog_ms": 2000}  # a board that will not do 250 ms
+    live.emus.start()
+    try:
+        asyncio.run(_config_mismatch(live))
+    finally:
+        live.emus.stop()
+
+
+async def _config_mismatch(live: Live) -> None:
+    rt = live.rt
+    await rt.start()
+    try:
+        s = await until(
+            rt, lambda s: s.links["feeder"].state == LinkState.FAULT, 20.0, "feeder link FAULT"
+        )
+        detail = s.links["feeder"].detail
+        assert "watchdog_ms sent 250, board answered 2000" in detail
+        await until(rt, lambda s: s.vehicle is not None, 10.0, "vehicle telemetry")
+        sent0 = live.board.frames_sent
+        await until(rt, lambda s: live.board.frames_sent >= sent0 + 10, 3.0, "board reporting")
+        assert rt.latest().feeder is None  # nothing from this board reaches the core
+        answer = await rt.submit(SetMode(Mode.LENGTH, target_length_m=live.max_length_m))
+        assert not answer.accepted and "feeder feedback" in answer.reason
+        s = rt.latest()
+        assert AlarmCode.FEEDER_STALE in alarms(s) and s.status.pwm_command == 0.0
+        assert all(cmd == FeederCommand.hold() for _, cmd in list(live.board.command_log))
+    finally:
+        await rt.stop()
