@@ -20,8 +20,10 @@ Published: ``WINCH_STATUS`` (line length, speed, tension, status flags) and ``NA
 from __future__ import annotations
 
 import contextlib
+import errno
 import math
 import os
+import select
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -105,6 +107,23 @@ def validate_url(url: str) -> str:
     return url
 
 
+SINGLE_LINK = "link"  # serial and TCP: one peer, one link
+
+
+def _is_autopilot(msg: Any) -> bool:
+    return bool(
+        msg.type not in (MAV_TYPE_GCS, MAV_TYPE_WINCH) and msg.autopilot != MAV_AUTOPILOT_INVALID
+    )
+
+
+def _reset_parser(mav: Any) -> None:
+    """Empty pymavlink's parser buffer (its state as after construction)."""
+    mav.buf = bytearray()
+    mav.buf_index = 0
+    mav.expected_length = 8  # HEADER_LEN_V1 + 2, pymavlink's initial value
+    mav.have_prefix_error = False
+
+
 @dataclass(frozen=True, slots=True)
 class _Stamped:
     t_s: float
@@ -176,6 +195,11 @@ class ArduSubVehicle:
             else None
         )
         self._last_heartbeat_s: float | None = None
+        # the link (UDP source address; SINGLE_LINK on serial/TCP) the vehicle's heartbeat was
+        # detected on: every packet from another link is counted and ignored, and the lock
+        # moves only once the vehicle has been lost (no heartbeat for heartbeat_timeout_s)
+        self._vehicle_link: object | None = None
+        self.relocks = 0
         self._values: dict[str, _Stamped] = {}
         self._flex: FlexSample | None = None
         self._flex_seq = 0
@@ -348,10 +372,8 @@ class ArduSubVehicle:
                 backoff = 0.1
             conn = self._conn
             try:
-                msg = conn.recv_match(blocking=True, timeout=0.02)
-                while msg is not None:
-                    self._on_message(msg, self.clock())
-                    msg = conn.recv_match(blocking=False)
+                for msg, link in self._receive(conn):
+                    self._on_message(msg, link, self.clock())
                 self._send_periodic(conn, self.clock())
             except Exception as exc:  # the link died under us (serial unplugged, TCP reset)
                 with self._lock:
@@ -363,20 +385,83 @@ class ArduSubVehicle:
                 self._conn = None
                 self._stop.wait(backoff)
 
+    def _receive(self, conn: Any) -> list[tuple[Any, object]]:
+        """The messages that arrived within about 20 ms, each with the link it came on."""
+        if isinstance(conn, self._mavutil.mavudp):
+            return self._receive_udp(conn)
+        out: list[tuple[Any, object]] = []
+        msg = conn.recv_match(blocking=True, timeout=0.02)
+        while msg is not None:
+            out.append((msg, SINGLE_LINK))
+            msg = conn.recv_match(blocking=False)
+        return out
+
+    def _receive_udp(self, conn: Any) -> list[tuple[Any, object]]:
+        """Every datagram parsed on its own and tagged with its source address.
+
+        pymavlink's ``recv_match`` keeps one parser buffer across datagrams and forgets
+        where each came from, so a message could not be told from its source; here the parser
+        starts empty for each datagram (a partial message is never completed by another
+        sender's bytes)."""
+        out: list[tuple[Any, object]] = []
+        sock = conn.port
+        ready, _, _ = select.select([sock], [], [], 0.02)
+        if not ready:
+            return out
+        mav = conn.mav
+        for _ in range(256):  # bounded: the periodic sends must not starve
+            try:
+                data, addr = sock.recvfrom(65535)
+            except OSError as exc:
+                if exc.errno in (errno.EAGAIN, errno.EWOULDBLOCK, errno.ECONNREFUSED):
+                    break
+                raise
+            _reset_parser(mav)
+            for msg in mav.parse_buffer(data) or ():
+                out.append((msg, addr))
+            if mav.buf_len():
+                with self._lock:
+                    self._reject("partial_datagram")
+                _reset_parser(mav)
+        return out
+
+    def _lock_link(self, link: object) -> None:
+        """Accept the vehicle's packets from ``link`` only (call under the lock)."""
+        self._vehicle_link = link
+        where = f" from {link[0]}:{link[1]}" if isinstance(link, tuple) else ""
+        assert self._vehicle is not None
+        self._detail = f"vehicle {self._vehicle[0]}/{self._vehicle[1]} on {self.url}{where}"
+        conn = self._conn
+        if isinstance(link, tuple) and conn is not None and getattr(conn, "udp_server", False):
+            # pymavlink's UDP server sends to every address it ever heard from: only the vehicle
+            conn.clients = {link}
+            conn.clients_last_alive = {link: time.time()}
+
     def _reject(self, what: str) -> None:
         self.rejected[what] = self.rejected.get(what, 0) + 1
 
-    def _on_message(self, msg: Any, now: float) -> None:
+    def _on_message(self, msg: Any, link: object, now: float) -> None:
         mtype = msg.get_type()
         if mtype == "BAD_DATA":
+            reason = str(getattr(msg, "reason", ""))
             with self._lock:
-                self._reject("bad_data")
+                self._reject("signature" if "signature" in reason.lower() else "bad_data")
             return
         src = (msg.get_srcSystem(), msg.get_srcComponent())
         with self._lock:
+            if self._vehicle_link is not None and link != self._vehicle_link:
+                if not (mtype == "HEARTBEAT" and self._vehicle_lost_and_back(msg, src, now)):
+                    self._reject("foreign_link")
+                    return
+                self.relocks += 1  # the vehicle is back on another link: follow it
+                self._values.clear()
+                self._flex = None
+                self._vehicle_link = None
             if mtype == "HEARTBEAT":
-                self._on_heartbeat(msg, src, now)
+                self._on_heartbeat(msg, src, link, now)
                 return
+            if self._vehicle_link is None:
+                return  # nothing but heartbeats until the vehicle's link is known
             if mtype == "MANUAL_CONTROL":  # sent *to* the vehicle by the pilot's station
                 self._on_manual_control(msg, now)
                 return
@@ -398,8 +483,12 @@ class ArduSubVehicle:
         if x is not None:
             self._set("thrust_manual", x / 1000.0, now)
 
-    def _on_heartbeat(self, msg: Any, src: tuple[int, int], now: float) -> None:
-        if msg.type in (MAV_TYPE_GCS, MAV_TYPE_WINCH) or msg.autopilot == MAV_AUTOPILOT_INVALID:
+    def _vehicle_lost_and_back(self, msg: Any, src: tuple[int, int], now: float) -> bool:
+        """A heartbeat of our vehicle's autopilot after the vehicle was lost (under the lock)."""
+        return _is_autopilot(msg) and src == self._vehicle and not self._link_ok(now)
+
+    def _on_heartbeat(self, msg: Any, src: tuple[int, int], link: object, now: float) -> None:
+        if not _is_autopilot(msg):
             return  # a ground station, ourselves, or a peripheral: not an autopilot
         if self._vehicle is None:
             if self.target_system is not None and src[0] != self.target_system:
@@ -407,9 +496,10 @@ class ArduSubVehicle:
             if self.target_component is not None and src[1] != self.target_component:
                 return
             self._vehicle = src  # the first autopilot seen (matching the configured target)
-            self._detail = f"vehicle {src[0]}/{src[1]} on {self.url}"
         if src != self._vehicle:
             return
+        if self._vehicle_link is None:
+            self._lock_link(link)
         self._last_heartbeat_s = now
         self._state = LinkState.OPEN
         self.messages_ok += 1

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import socket
+import threading
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -33,6 +34,39 @@ def free_tcp_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.bind(("127.0.0.1", 0))
         return int(s.getsockname()[1])
+
+
+class UdpRouter:
+    """A minimal mavlink-router: datagrams sent to :attr:`port` leave from one socket to
+    ``destination``, so the vehicle's autopilot and companion computer reach tetherctl on one
+    link, as through BlueOS's router (tetherctl accepts the vehicle from one link only)."""
+
+    def __init__(self, destination: int) -> None:
+        self._rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self._rx.bind(("127.0.0.1", 0))
+        self._rx.settimeout(0.05)
+        self.port = int(self._rx.getsockname()[1])
+        self._tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self._destination = ("127.0.0.1", destination)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="udp-router", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            try:
+                data = self._rx.recv(65535)
+            except TimeoutError:
+                continue
+            except OSError:
+                return
+            self._tx.sendto(data, self._destination)
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+        self._rx.close()
+        self._tx.close()
 
 
 @pytest.fixture

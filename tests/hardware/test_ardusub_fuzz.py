@@ -10,7 +10,7 @@ from typing import Any
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hardware.ardusub import ArduSubVehicle, load_mavutil
+from hardware.ardusub import SINGLE_LINK, ArduSubVehicle, load_mavutil
 
 EXAMPLES = int(os.environ.get("TETHERCTL_FUZZ_EXAMPLES", "800")) // 2
 
@@ -37,7 +37,9 @@ def test_random_telemetry_values(messages: list[tuple[int, list[float]]]) -> Non
     companion = ml.MAVLink(None, srcSystem=1, srcComponent=191)
     clock = [10.0]
     drv = ArduSubVehicle("udpin:127.0.0.1:1", clock=lambda: clock[0])  # never opened
-    drv._on_message(wire(ap, ml.MAVLink_heartbeat_message(12, 3, 129, 2, 4, 3)), clock[0])
+    drv._on_message(
+        wire(ap, ml.MAVLink_heartbeat_message(12, 3, 129, 2, 4, 3)), SINGLE_LINK, clock[0]
+    )
     bad_inputs = 0
     for kind, v in messages:
         clock[0] += 0.01
@@ -57,7 +59,7 @@ def test_random_telemetry_values(messages: list[tuple[int, list[float]]]) -> Non
             msg, src = ml.MAVLink_heartbeat_message(12, 3, 129, 2, 4, 3), ap
         used = USED_FIELDS.get(kind, ())
         bad_inputs += sum(1 for i in used if not math.isfinite(v[i]))
-        drv._on_message(wire(src, msg), clock[0])
+        drv._on_message(wire(src, msg), SINGLE_LINK, clock[0])
         tel = drv.read()
         if tel is not None:
             for value in (tel.speed_m_s, tel.depth_m, tel.yaw_rad, tel.surge_thrust):

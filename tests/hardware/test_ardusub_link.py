@@ -325,3 +325,140 @@ def test_other_url_kinds(layout: str) -> None:
     finally:
         drv.close()
         fake.stop()
+
+
+# --- the vehicle's link: packets claiming its ids from another UDP source are ignored ---------
+
+
+def _received(sender: Sender, mtype: str) -> int:
+    """How many ``mtype`` messages ``sender``'s socket has received (drained, non-blocking)."""
+    n = 0
+    while (msg := sender.conn.recv_match(blocking=False)) is not None:
+        n += msg.get_type() == mtype
+    return n
+
+
+def test_vehicle_packets_only_from_the_link_it_was_detected_on() -> None:
+    port = free_udp_port()
+    clock = ManualClock()  # values never age: only the source decides what is believed
+    drv = ArduSubVehicle(f"udpin:127.0.0.1:{port}", clock=clock, publish_hz=50.0)
+    drv.open()
+    vehicle = Sender(port)  # the vehicle's link (e.g. mavlink-router's endpoint)
+    spoof = Sender(port)  # another UDP source on the network, claiming system 1 / comp 1
+    try:
+        detected(drv, vehicle)
+        vehicle.mav.attitude_send(0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        vehicle.mav.vfr_hud_send(0.0, 0.5, 0, 0, -2.0, 0.0)
+        vehicle.mav.local_position_ned_send(0, 0.0, 0.0, 2.0, 0.5, 0.0, 0.0)
+        wait_until(
+            lambda: (t := drv.read()) is not None and t.speed_m_s == pytest.approx(0.5),
+            what="the vehicle's own telemetry",
+        )
+        companion, pilot = spoof.other(1, 191), spoof.other(255, 190)
+
+        def spoof_round() -> bool:
+            spoof.heartbeat(armed=False)
+            spoof.mav.attitude_send(0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0)
+            spoof.mav.vfr_hud_send(0.0, 3.0, 0, 0, -50.0, 0.0)
+            spoof.mav.local_position_ned_send(0, 0.0, 0.0, 50.0, 3.0, 0.0, 0.0)
+            companion.named_value_float_send(0, b"FLEX", 4000.0)
+            pilot.manual_control_send(1, 1000, 0, 500, 0, 0)
+            tel = drv.read()
+            assert tel is not None
+            assert tel.speed_m_s == pytest.approx(0.5) and tel.depth_m == pytest.approx(2.0)
+            assert tel.yaw_rad == pytest.approx(0.0) and tel.surge_thrust is None
+            assert tel.armed and drv.read_flex() is None
+            return drv.rejected.get("foreign_link", 0) >= 6 * 20
+
+        wait_until(spoof_round, what="120 spoofed packets counted and ignored")
+        assert drv.vehicle_id == (1, 1) and drv.status().state == LinkState.OPEN
+        # the vehicle's own link still flows
+        vehicle.mav.local_position_ned_send(0, 0.0, 0.0, 2.0, 0.25, 0.0, 0.0)
+        wait_until(lambda: drv.read().speed_m_s == pytest.approx(0.25))  # type: ignore[union-attr]
+        # and what tetherctl publishes goes to the vehicle's link only
+        at_spoof = _received(spoof, "WINCH_STATUS")  # what the spoofer may have had so far
+        at_vehicle = [0]
+
+        def published() -> bool:
+            clock.t_s += 0.03  # past the 50 Hz publish period
+            drv.publish(TetherStatus(0.0, 7.0, 0.1, 0.5, None, True, "gap"))
+            at_vehicle[0] += _received(vehicle, "WINCH_STATUS")
+            return at_vehicle[0] >= 3
+
+        wait_until(published, what="WINCH_STATUS at the vehicle")
+        assert at_spoof + _received(spoof, "WINCH_STATUS") == 0
+    finally:
+        spoof.close()
+        vehicle.close()
+        drv.close()
+
+
+def test_the_vehicle_is_re_detected_on_another_link_only_after_it_was_lost() -> None:
+    port = free_udp_port()
+    clock = ManualClock()
+    drv = ArduSubVehicle(f"udpin:127.0.0.1:{port}", clock=clock)
+    drv.open()
+    old, new = Sender(port), Sender(port)
+    try:
+        detected(drv, old)
+        old.mav.local_position_ned_send(0, 0.0, 0.0, 2.0, 0.5, 0.0, 0.0)
+        old.mav.attitude_send(0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        wait_until(lambda: (t := drv.read()) is not None and t.speed_m_s is not None)
+        # while the vehicle is alive, a heartbeat from elsewhere does not move the lock
+        new.heartbeat()
+        wait_until(lambda: drv.rejected.get("foreign_link", 0) >= 1, what="refused")
+        clock.t_s += 1.0
+        assert drv.status().state == LinkState.OPEN
+        # the vehicle goes silent past the heartbeat timeout: lost
+        clock.t_s += 1.5
+        assert drv.status().state == LinkState.LOST
+        # ... and comes back on another link (router restarted): re-detected there
+        new.heartbeat()
+        wait_until(lambda: drv.status().state == LinkState.OPEN, what="re-detected")
+        assert drv.relocks == 1 and drv.vehicle_id == (1, 1)
+        new.mav.local_position_ned_send(0, 0.0, 0.0, 2.0, 0.7, 0.0, 0.0)
+        new.mav.attitude_send(0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        wait_until(lambda: drv.read().speed_m_s == pytest.approx(0.7))  # type: ignore[union-attr]
+        refused = drv.rejected["foreign_link"]
+        old.heartbeat()
+        old.mav.local_position_ned_send(0, 0.0, 0.0, 2.0, 0.1, 0.0, 0.0)
+        wait_until(lambda: drv.rejected["foreign_link"] >= refused + 2, what="old link refused")
+        assert drv.read().speed_m_s == pytest.approx(0.7)  # type: ignore[union-attr]
+    finally:
+        old.close()
+        new.close()
+        drv.close()
+
+
+def test_each_datagram_is_parsed_on_its_own() -> None:
+    """Several messages in one datagram are all read; a partial message from another sender
+    is dropped with its datagram and never swallows the vehicle's next one."""
+    port = free_udp_port()
+    clock = ManualClock()
+    drv = ArduSubVehicle(f"udpin:127.0.0.1:{port}", clock=clock)
+    drv.open()
+    vehicle, other = Sender(port), Sender(port)
+    ml = load_mavutil().mavlink
+    try:
+        detected(drv, vehicle)
+        two = ml.MAVLink_attitude_message(0, 0.0, 0.0, 0.3, 0.0, 0.0, 0.0).pack(vehicle.mav)
+        two += ml.MAVLink_local_position_ned_message(0, 0.0, 0.0, 2.0, 0.4, 0.0, 0.0).pack(
+            vehicle.mav
+        )
+        vehicle.conn.write(two)
+        wait_until(lambda: (t := drv.read()) is not None and t.speed_source == SpeedSource.MEASURED)
+        tel = drv.read()
+        assert tel is not None and tel.yaw_rad == pytest.approx(0.3)
+        # half a message from elsewhere, then the vehicle's next datagram
+        half = ml.MAVLink_local_position_ned_message(0, 0.0, 0.0, 9.0, 3.0, 0.0, 0.0).pack(
+            other.mav
+        )[:14]
+        other.conn.write(half)
+        wait_until(lambda: drv.rejected.get("partial_datagram", 0) >= 1, what="partial dropped")
+        vehicle.mav.local_position_ned_send(0, 0.0, 0.0, 2.0, 0.6, 0.0, 0.0)
+        wait_until(lambda: drv.read().speed_m_s == pytest.approx(0.6 * math.cos(0.3)))  # type: ignore[union-attr]
+        assert drv.rejected.get("bad_data", 0) == 0
+    finally:
+        other.close()
+        vehicle.close()
+        drv.close()

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from hardware.ardusub import ArduSubVehicle, load_mavutil
-from tests.hardware.conftest import free_udp_port, wait_until
+from tests.hardware.conftest import UdpRouter, free_udp_port, wait_until
 
 SCRIPT = Path(__file__).resolve().parents[2] / "hardware" / "companion" / "flex_forwarder.py"
 
@@ -18,12 +18,13 @@ def test_forwarder_sends_flex_counts(tmp_path: Path) -> None:
     drv.open()
     raw = tmp_path / "in_voltage0_raw"
     raw.write_text("2345\n")
+    router = UdpRouter(port)  # the ROV's mavlink-router: autopilot and companion on one link
     autopilot = load_mavutil().mavlink_connection(
-        f"udpout:127.0.0.1:{port}", source_system=1, source_component=1
+        f"udpout:127.0.0.1:{router.port}", source_system=1, source_component=1
     )
     proc = subprocess.Popen(
         [sys.executable, str(SCRIPT), "--adc", f"file:{raw}",
-         "--mavlink", f"udpout:127.0.0.1:{port}", "--rate-hz", "50", "--count", "400"],
+         "--mavlink", f"udpout:127.0.0.1:{router.port}", "--rate-hz", "50", "--count", "400"],
     )  # fmt: skip
     try:
 
@@ -40,4 +41,5 @@ def test_forwarder_sends_flex_counts(tmp_path: Path) -> None:
         proc.kill()
         proc.wait(timeout=5)
         autopilot.close()
+        router.close()
         drv.close()
