@@ -15,6 +15,10 @@ companion computer, hardware/companion/flex_forwarder.py).
 
 Published: ``WINCH_STATUS`` (line length, speed, tension, status flags) and ``NAMED_VALUE_FLOAT``
 ``GAP`` and ``TLEN``, plus the winch HEARTBEAT at 1 Hz. pymavlink is imported lazily in open().
+
+The vehicle is believed only on the link (UDP source address) its heartbeat was detected on,
+until it is lost; with a ``signing_key`` only MAVLink 2 packets signed with it are believed and
+everything sent is signed (docs/feeder-protocol.md, "The vehicle link").
 """
 
 from __future__ import annotations
@@ -24,6 +28,7 @@ import errno
 import math
 import os
 import select
+import string
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -108,6 +113,27 @@ def validate_url(url: str) -> str:
 
 
 SINGLE_LINK = "link"  # serial and TCP: one peer, one link
+SIGNING_KEY_BYTES = 32  # MAVLink 2 signing secret (SETUP_SIGNING.secret_key)
+
+
+def check_signing_key(key: bytes | None) -> None:
+    """A MAVLink 2 signing key is 32 bytes (the message never echoes the key)."""
+    if key is not None and (not isinstance(key, bytes) or len(key) != SIGNING_KEY_BYTES):
+        n = len(key) if isinstance(key, bytes) else type(key).__name__
+        raise ValueError(f"signing key: must be {SIGNING_KEY_BYTES} bytes, got {n}")
+
+
+def parse_signing_key(text: str) -> bytes:
+    """64 hexadecimal digits (surrounding whitespace ignored) -> the 32-byte key; the error
+    never repeats the text (it may be a secret with a typo)."""
+    digits = text.strip()
+    all_hex = set(digits) <= set(string.hexdigits)
+    if len(digits) != 2 * SIGNING_KEY_BYTES or not all_hex:
+        raise ValueError(
+            f"must be {2 * SIGNING_KEY_BYTES} hexadecimal digits ({SIGNING_KEY_BYTES} bytes), "
+            f"got {len(digits)} characters{'' if all_hex else ', not all hexadecimal'}"
+        )
+    return bytes.fromhex(digits)
 
 
 def _is_autopilot(msg: Any) -> bool:
@@ -149,9 +175,11 @@ class ArduSubVehicle:
         flex_adc_max: int = 4095,
         servo_surge_weights: Sequence[float] | None = None,
         publish_hz: float = 5.0,
+        signing_key: bytes | None = None,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
         validate_url(url)
+        check_signing_key(signing_key)
         if not 1 <= source_system <= 254:
             raise ValueError(
                 f"source_system={source_system}: must be 1..254 (255 is the pilot's GCS id, "
@@ -182,6 +210,7 @@ class ArduSubVehicle:
         self.flex_adc_max = flex_adc_max
         self.servo_surge_weights = tuple(servo_surge_weights) if servo_surge_weights else None
         self.publish_period_s = 1.0 / publish_hz
+        self._signing_key = signing_key  # never logged, never in a status or repr
         self.clock = clock
         self._lock = threading.Lock()
         self._stop = threading.Event()
@@ -226,7 +255,8 @@ class ArduSubVehicle:
         self._stop.clear()
         with self._lock:
             self._state = LinkState.CONNECTING
-            self._detail = f"waiting for a vehicle heartbeat on {self.url}"
+            signed = " (signed with the rig's key)" if self._signing_key is not None else ""
+            self._detail = f"waiting for a vehicle heartbeat on {self.url}{signed}"
         self._thread = threading.Thread(target=self._run, name="ardusub-io", daemon=True)
         self._thread.start()
 
@@ -358,6 +388,11 @@ class ArduSubVehicle:
                     self._state = LinkState.LOST
             return False
         conn.mav.robust_parsing = True
+        if self._signing_key is not None:
+            # MAVLink 2 signing: every packet sent is signed, every packet received must be
+            # signed with the key (no unsigned callback: nothing unsigned is accepted); the
+            # timestamp starts at the wall clock, as the MAVLink spec and MAVProxy do
+            conn.setup_signing(self._signing_key, sign_outgoing=True, allow_unsigned_callback=None)
         self._conn = conn
         return True
 
@@ -430,7 +465,8 @@ class ArduSubVehicle:
         self._vehicle_link = link
         where = f" from {link[0]}:{link[1]}" if isinstance(link, tuple) else ""
         assert self._vehicle is not None
-        self._detail = f"vehicle {self._vehicle[0]}/{self._vehicle[1]} on {self.url}{where}"
+        signed = "; MAVLink 2 signed" if self._signing_key is not None else ""
+        self._detail = f"vehicle {self._vehicle[0]}/{self._vehicle[1]} on {self.url}{where}{signed}"
         conn = self._conn
         if isinstance(link, tuple) and conn is not None and getattr(conn, "udp_server", False):
             # pymavlink's UDP server sends to every address it ever heard from: only the vehicle

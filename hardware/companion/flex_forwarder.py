@@ -17,6 +17,9 @@ the surface where tetherctl's ArduSub driver reads it. It never sends a HEARTBEA
 Usage::
 
     python3 flex_forwarder.py --adc ads1115:1:0x48:0 --mavlink udpout:127.0.0.1:14550
+
+With MAVLink 2 signing on the rig (``[vehicle] signing_key``), give the forwarder the same key
+(``--signing-key-file``): tetherctl believes only signed packets then.
 """
 
 from __future__ import annotations
@@ -81,6 +84,14 @@ def serial_reader(port: str) -> Callable[[], float | None]:
     return read
 
 
+def read_signing_key(path: Path) -> bytes:
+    """The 32-byte MAVLink 2 signing key from a file of 64 hex digits (never echoed)."""
+    digits = path.read_text(encoding="ascii", errors="replace").strip()
+    if len(digits) != 64 or not set(digits) <= set("0123456789abcdefABCDEF"):
+        raise ValueError(f"{path}: must hold 64 hexadecimal digits, got {len(digits)} characters")
+    return bytes.fromhex(digits)
+
+
 def make_reader(spec: str) -> Callable[[], float | None]:
     kind, _, rest = spec.partition(":")
     if kind == "ads1115":
@@ -100,11 +111,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rate-hz", type=float, default=25.0)
     parser.add_argument("--adc-max", type=int, default=4095, help="largest valid count")
     parser.add_argument("--count", type=int, default=0, help="stop after N messages (0: never)")
+    parser.add_argument(
+        "--signing-key-file",
+        type=Path,
+        help="MAVLink 2 signing: a file holding the 32-byte key as 64 hex digits (the rig's)",
+    )
     args = parser.parse_args(argv)
     if not 1 <= args.system <= 254:
         parser.error("--system: must be 1..254 (255 is the GCS)")
     if not (math.isfinite(args.rate_hz) and 0.5 <= args.rate_hz <= 100.0):
         parser.error("--rate-hz: must be in 0.5..100")
+    key: bytes | None = None
+    if args.signing_key_file is not None:
+        try:
+            key = read_signing_key(args.signing_key_file)
+        except (OSError, ValueError) as exc:
+            parser.error(f"--signing-key-file: {exc}")
     try:
         read = make_reader(args.adc)
     except (ValueError, ImportError, OSError) as exc:
@@ -115,6 +137,8 @@ def main(argv: list[str] | None = None) -> int:
     conn = mavutil.mavlink_connection(
         args.mavlink, source_system=args.system, source_component=MAV_COMP_ID_ONBOARD_COMPUTER
     )
+    if key is not None:
+        conn.setup_signing(key, sign_outgoing=True)
     period = 1.0 / args.rate_hz
     t0 = time.monotonic()
     next_t = t0

@@ -7,6 +7,9 @@ NAMED_VALUE_FLOAT "FLEX" (component 191, MAV_COMP_ID_ONBOARD_COMPUTER). Behind i
 backend: the simulated plant's ROV and flex sensor (:class:`PlantVehicleBackend`) or a small
 kinematic model of its own driven by a paper trajectory (:class:`KinematicRov`).
 
+With ``signing_key`` (32 bytes) it signs every packet and accepts only packets signed with it
+(``rejected`` counts the others), as ArduSub does once a key is set.
+
 Test hooks: ``heartbeat_paused``, ``silent``, ``flex_paused``, ``nan_messages`` (send NaN in
 those messages), ``send_local_position`` (no DVL), and ``received`` (every message tetherctl
 sent, with its source system/component).
@@ -22,7 +25,7 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 from controller.signals import FlexSample, RovSetpoint, RovThrust, SpeedSource, VehicleTelemetry
-from hardware.ardusub import load_mavutil
+from hardware.ardusub import check_signing_key, load_mavutil
 from hardware.emulators.worker import Worker
 
 MAV_TYPE_SUBMARINE = 12
@@ -124,6 +127,7 @@ class Received:
     src_system: int
     src_component: int
     fields: dict[str, Any]
+    signed: bool = False  # carried a valid MAVLink 2 signature
 
 
 class FakeArduSub:
@@ -139,8 +143,11 @@ class FakeArduSub:
         clock: Callable[[], float] = time.monotonic,
         surface_pressure_hpa: float = 1013.25,
         water_density_kg_m3: float = 1000.0,
+        signing_key: bytes | None = None,
     ) -> None:
+        check_signing_key(signing_key)
         self.url = url
+        self._signing_key = signing_key
         self.backend: VehicleBackend = backend or KinematicRov()
         self.system_id = system_id
         self.rate_hz = rate_hz
@@ -154,6 +161,7 @@ class FakeArduSub:
         self.nan_messages: set[str] = set()
         self.armed = True
         self.received: list[Received] = []
+        self.rejected = 0  # packets refused: unsigned or wrongly signed (with a signing key)
         self.sent = 0
         self.last_heartbeat_t: float | None = None  # clock time of the newest HEARTBEAT sent
         self._x = self._y = 0.0
@@ -171,6 +179,15 @@ class FakeArduSub:
         self._companion = mavutil.mavlink.MAVLink(
             self._autopilot, srcSystem=self.system_id, srcComponent=MAV_COMP_ID_ONBOARD_COMPUTER
         )
+        self._autopilot.mav.robust_parsing = True
+        if self._signing_key is not None:
+            # as ArduSub with a key (libraries/GCS_MAVLink/GCS_Signing.cpp): signs everything
+            # it sends, accepts only packets signed with the key (its USB-channel exception
+            # does not apply to a network link)
+            self._autopilot.setup_signing(self._signing_key, sign_outgoing=True)
+            signing, own = self._companion.signing, self._autopilot.mav.signing
+            signing.secret_key, signing.sign_outgoing = own.secret_key, True
+            signing.link_id, signing.timestamp = own.link_id, own.timestamp
         self._worker.start()
         return self
 
@@ -216,6 +233,8 @@ class FakeArduSub:
             if msg is None:
                 return
             if msg.get_type() == "BAD_DATA":
+                if "signature" in str(getattr(msg, "reason", "")).lower():
+                    self.rejected += 1
                 continue
             rec = Received(
                 t_s=self.clock(),
@@ -223,6 +242,7 @@ class FakeArduSub:
                 src_system=msg.get_srcSystem(),
                 src_component=msg.get_srcComponent(),
                 fields=msg.to_dict(),
+                signed=bool(msg.get_signed()),
             )
             with self._lock:
                 self.received.append(rec)
