@@ -1,8 +1,11 @@
 """The hardware rig configuration file (TOML): serial ports, MAVLink URL, flex source, feeder.
 
-Every key is checked; an error names the key (``feeder.watchdog_ms: must be an integer in
-50..5000, got 10``). Unknown keys are errors too (a typo must not silently fall back to a
-default). See docs/feeder-protocol.md ("Rig configuration") for an annotated example::
+Every key is checked; an error names the file and the key (``rig.toml: feeder.watchdog_ms:
+must be an integer in 50..5000, got 10``), any bad file (unreadable, huge, not UTF-8, not TOML,
+nested too deeply) is one line naming it, never a traceback. Numbers must be finite numbers of
+the right type (``"3"`` is not a number, ``true`` is not one either). Unknown keys are errors too
+(a typo must not silently fall back to a default). See docs/feeder-protocol.md ("Rig
+configuration") for an annotated example::
 
     [feeder]
     port = "/dev/serial/by-id/usb-tetherctl_feeder-if00"   # or a pty, or a pyserial URL
@@ -12,6 +15,8 @@ default). See docs/feeder-protocol.md ("Rig configuration") for an annotated exa
     wheel_radius_m = 0.04      # R of Figure 14
     ticks_per_rev = 2048       # N of Figure 14
     max_line_speed_m_s = 1.2
+    max_current_a = 8.0        # the board's current limit (feedback above it is implausible)
+    min_supply_v = 10.5        # the board's undervoltage limit
 
     [vehicle]
     mavlink = "udpin:0.0.0.0:14550"
@@ -20,6 +25,8 @@ default). See docs/feeder-protocol.md ("Rig configuration") for an annotated exa
     source_system = 1          # tetherctl's system id (never 255, the pilot's GCS)
     heartbeat_timeout_s = 2.0
     full_thrust_speed_m_s = 1.0
+    # signing_key_file = "mavlink-signing.key"  # MAVLink 2 signing: 64 hex digits (32 bytes)
+    # signing_key = "..."                       # or inline; never both
 
     [flex]
     source = "mavlink"         # NAMED_VALUE_FLOAT "FLEX" from the ROV, or "serial"
@@ -41,14 +48,14 @@ from __future__ import annotations
 
 import math
 import os
-import tomllib
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
+from controller.tomlfile import MAX_TOML_BYTES, TomlFileError, parse_toml
 from hardware import framing
-from hardware.ardusub import validate_url
+from hardware.ardusub import parse_signing_key, validate_url
 
 
 class ConfigError(ValueError):
@@ -64,6 +71,9 @@ class FeederLinkConfig:
     wheel_radius_m: float = 0.04
     ticks_per_rev: int = 2048
     max_line_speed_m_s: float = 1.2
+    # the board's own limits: feedback beyond them is implausible (judged by the core)
+    max_current_a: float = 8.0
+    min_supply_v: float = 10.5
 
 
 @dataclass(frozen=True, slots=True)
@@ -75,6 +85,8 @@ class VehicleLinkConfig:
     heartbeat_timeout_s: float = 2.0
     full_thrust_speed_m_s: float = 1.0
     servo_surge_weights: tuple[float, ...] | None = None
+    # MAVLink 2 signing secret (32 bytes) or None; never in a repr, a log or an error
+    signing_key: bytes | None = field(default=None, repr=False)
 
 
 @dataclass(frozen=True, slots=True)
@@ -183,6 +195,9 @@ def parse_config(data: Mapping[str, Any], base_dir: Path | None = None) -> Hardw
         wheel_radius_m=f.number("wheel_radius_m", 0.04, 0.005, 1.0),
         ticks_per_rev=int(f.integer("ticks_per_rev", 2048, *framing.TICKS_PER_REV_RANGE) or 1),
         max_line_speed_m_s=f.number("max_line_speed_m_s", 1.2, 0.01, 10.0),
+        # within what the wire format can carry (motor_current_ma +-100000, supply_mv 0..100000)
+        max_current_a=f.number("max_current_a", 8.0, 0.1, 100.0),
+        min_supply_v=f.number("min_supply_v", 10.5, 1.0, 100.0),
     )
     f.finish()
 
@@ -212,6 +227,7 @@ def parse_config(data: Mapping[str, Any], base_dir: Path | None = None) -> Hardw
         heartbeat_timeout_s=v.number("heartbeat_timeout_s", 2.0, 0.5, 30.0),
         full_thrust_speed_m_s=v.number("full_thrust_speed_m_s", 1.0, 0.05, 5.0),
         servo_surge_weights=tuple(float(w) for w in weights) if weights else None,
+        signing_key=_signing_key(v, base_dir),
     )
     v.finish()
 
@@ -235,6 +251,7 @@ def parse_config(data: Mapping[str, Any], base_dir: Path | None = None) -> Hardw
             cal_path = base_dir / cal_path
         if not cal_path.is_file():
             raise x.err("calibration", f"file not found: {cal_path}")
+        load_flex_calibration(cal_path)  # a bad calibration fails here, not at start-up
     flex = FlexLinkConfig(
         source="serial" if source == "serial" else "mavlink",
         port=port,
@@ -275,6 +292,46 @@ def parse_config(data: Mapping[str, Any], base_dir: Path | None = None) -> Hardw
     return HardwareConfig(feeder=feeder, vehicle=vehicle, flex=flex, controller=controller)
 
 
+MAX_KEY_FILE_BYTES = 4096
+
+
+def _signing_key(v: _Section, base_dir: Path | None) -> bytes | None:
+    """``signing_key`` (64 hex digits) or ``signing_key_file`` (a file holding them)."""
+    inline, path_text = v._get("signing_key"), v._get("signing_key_file")
+    if inline is not None and path_text is not None:
+        raise v.err("signing_key_file", "give signing_key or signing_key_file, not both")
+    if inline is not None:
+        if not isinstance(inline, str):
+            kind = type(inline).__name__
+            raise v.err("signing_key", f"must be a string of hex digits, not {kind}")
+        try:
+            return parse_signing_key(inline)
+        except ValueError as exc:
+            raise v.err("signing_key", str(exc)) from None
+    if path_text is None:
+        return None
+    if not isinstance(path_text, str) or not path_text.strip():
+        raise v.err("signing_key_file", "must be a non-empty string (a path)")
+    path = Path(path_text)
+    if not path.is_absolute() and base_dir is not None:
+        path = base_dir / path
+    try:
+        with path.open("rb") as fh:
+            raw = fh.read(MAX_KEY_FILE_BYTES + 1)
+    except OSError as exc:
+        raise v.err("signing_key_file", f"cannot read {path}: {exc.strerror or exc}") from None
+    if len(raw) > MAX_KEY_FILE_BYTES:
+        raise v.err("signing_key_file", f"{path}: more than {MAX_KEY_FILE_BYTES} bytes")
+    try:
+        text = raw.decode("ascii")
+    except UnicodeDecodeError:
+        raise v.err("signing_key_file", f"{path}: not ASCII text") from None
+    try:
+        return parse_signing_key(text)
+    except ValueError as exc:
+        raise v.err("signing_key_file", f"{path}: {exc}") from None
+
+
 # Environment variables that override one key of the rig file (the Docker image and BlueOS set
 # the serial device and the MAVLink endpoint this way).
 ENV_OVERRIDES: dict[str, tuple[str, str]] = {
@@ -287,15 +344,9 @@ def load_config(path: str | Path, environ: Mapping[str, str] | None = None) -> H
     """Read and validate a rig configuration file; ``environ`` (default: ``os.environ``) may
     override the keys of :data:`ENV_OVERRIDES`, validated like the file's own values."""
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(f"{p}: cannot read: {exc.strerror or exc}") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{p}: not valid TOML: {exc}") from None
+    data = read_toml_file(p, ConfigError)
     env = os.environ if environ is None else environ
+    from_env: dict[str, str] = {}
     for name, (section, key) in ENV_OVERRIDES.items():
         value = env.get(name)
         if value:
@@ -303,5 +354,48 @@ def load_config(path: str | Path, environ: Mapping[str, str] | None = None) -> H
             if not isinstance(table, dict):
                 raise ConfigError(f"{p}: [{section}] must be a table")
             table[key] = value
-    cfg = parse_config(data, base_dir=p.parent)
+            from_env[f"{section}.{key}:"] = name
+    try:
+        cfg = parse_config(data, base_dir=p.parent)
+    except ConfigError as exc:
+        message = str(exc)
+        origin = next((n for k, n in from_env.items() if message.startswith(k)), None)
+        suffix = f" (set by ${origin})" if origin else ""
+        raise ConfigError(f"{p}: {message}{suffix}") from None
     return HardwareConfig(cfg.feeder, cfg.vehicle, cfg.flex, cfg.controller, path=p)
+
+
+def read_toml_file(path: Path, error: type[ValueError]) -> dict[str, Any]:
+    """A TOML file as a dict; any problem (unreadable, huge, not UTF-8, not TOML, nested too
+    deeply) raises ``error`` with one line naming the file (controller.tomlfile)."""
+    try:
+        with path.open("rb") as fh:
+            data = fh.read(MAX_TOML_BYTES + 1)
+            size = os.fstat(fh.fileno()).st_size
+    except OSError as exc:
+        raise error(f"{path}: cannot read: {exc.strerror or exc}") from None
+    if len(data) > MAX_TOML_BYTES:
+        shown = f"{size} bytes, more than" if size > MAX_TOML_BYTES else "more than"
+        raise error(f"{path}: {shown} the {MAX_TOML_BYTES} bytes allowed") from None
+    try:
+        return parse_toml(data, str(path))
+    except TomlFileError as exc:
+        raise error(str(exc)) from None
+
+
+def load_flex_calibration(path: Path) -> Any:
+    """The ``[flex_calibration]`` table written by ``tetherctl calibrate flex``; any problem
+    is a one-line ConfigError starting ``flex.calibration:``."""
+    from controller.sensing import FlexCalibration
+
+    try:
+        data = read_toml_file(path, ConfigError)
+    except ConfigError as exc:
+        raise ConfigError(f"flex.calibration: {exc}") from None
+    table = data.get("flex_calibration", data)
+    if not isinstance(table, Mapping):
+        raise ConfigError(f"flex.calibration: {path}: [flex_calibration] must be a table")
+    try:
+        return FlexCalibration.from_dict(table)
+    except ValueError as exc:
+        raise ConfigError(f"flex.calibration: {path}: {exc}") from None

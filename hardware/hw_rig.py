@@ -10,17 +10,18 @@ imports app. pyserial and pymavlink are imported only when the rig opens.
 from __future__ import annotations
 
 import time
-import tomllib
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Literal
+from typing import Literal
 
 from controller.params import FeederParams
 from hardware.ardusub import ArduSubVehicle, MavlinkFlexSensor
-from hardware.config import ConfigError, HardwareConfig, load_config
+from hardware.config import HardwareConfig, load_config, load_flex_calibration
 from hardware.feeder_board import SerialFeederBoard
 from hardware.flex_serial import SerialFlexSensor
 from hardware.interfaces import FeederDriver, FlexSensorDriver, LinkStatus, VehicleDriver
+
+__all__ = ["HardwareRig", "build_hardware_rig", "feeder_params", "load_flex_calibration"]
 
 
 class HardwareRig:
@@ -71,6 +72,8 @@ def feeder_params(config: HardwareConfig) -> FeederParams:
         wheel_radius_m=f.wheel_radius_m,
         ticks_per_rev=f.ticks_per_rev,
         max_line_speed_m_s=f.max_line_speed_m_s,
+        max_current_a=f.max_current_a,
+        min_supply_v=f.min_supply_v,
     )
 
 
@@ -97,6 +100,7 @@ def build_hardware_rig(
         full_thrust_speed_m_s=v.full_thrust_speed_m_s,
         flex_adc_max=x.adc_max,
         servo_surge_weights=v.servo_surge_weights,
+        signing_key=v.signing_key,
         clock=clock,
     )
     flex: FlexSensorDriver
@@ -106,18 +110,3 @@ def build_hardware_rig(
     else:
         flex = MavlinkFlexSensor(vehicle)
     return HardwareRig(feeder, flex, vehicle)
-
-
-def load_flex_calibration(path: Path) -> Any:
-    """The ``[flex_calibration]`` table written by ``tetherctl calibrate flex``."""
-    from controller.sensing import FlexCalibration
-
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise ConfigError(f"flex.calibration: cannot read {path}: {exc}") from None
-    table = data.get("flex_calibration", data)
-    try:
-        return FlexCalibration.from_dict(table)
-    except ValueError as exc:
-        raise ConfigError(f"flex.calibration: {path}: {exc}") from None

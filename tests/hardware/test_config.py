@@ -145,3 +145,144 @@ def test_flex_divider_and_centring_reach_the_chain() -> None:
     assert chain.reference_resistance_ohm == 9400.0
     with pytest.raises(ConfigError, match=r"^flex\.reference_resistance_ohm:"):
         parse_config(base | {"flex": {"reference_resistance_ohm": -1}})
+
+
+# --- any bad file: one line naming the file and the problem (issue 10 item 8) ----------------
+
+MINIMAL = '[feeder]\nport = "/dev/x"\n[vehicle]\nmavlink = "udpin:0.0.0.0:14550"\n'
+
+
+@pytest.mark.parametrize(
+    ("content", "problem"),
+    [
+        (b'[feeder]\nport = "/dev/\xff\xfe"\n', "not UTF-8"),
+        (b"x = " + b"[" * 5000 + b"]" * 5000 + b"\n", "nested"),
+        (b"a = [" + b"[" * 30 + b"1" + b"]" * 30 + b"]\n", "nested"),
+        (MINIMAL.encode() + b"#" * (2 << 20) + b"\n", "bytes"),
+        (b"[feeder\nport=1", "not valid TOML"),
+        (b"\x00\x01\x02binary", "not valid TOML"),
+    ],
+    ids=["bad-utf8", "deep-array-5000", "deep-array-31", "huge", "not-toml", "binary"],
+)
+def test_any_bad_file_is_one_line_naming_it(tmp_path: Path, content: bytes, problem: str) -> None:
+    path = tmp_path / "rig.toml"
+    path.write_bytes(content)
+    with pytest.raises(ConfigError) as exc:
+        load_config(path, environ={})
+    message = str(exc.value)
+    assert "\n" not in message and message.startswith(str(path)), message
+    assert problem in message, message
+    assert len(message) < 300
+
+
+def test_key_errors_from_a_file_name_the_file(tmp_path: Path) -> None:
+    path = tmp_path / "rig.toml"
+    path.write_text(MINIMAL.replace('port = "/dev/x"', 'port = "/dev/x"\nwatchdog_ms = 10'))
+    with pytest.raises(ConfigError, match=r"rig\.toml: feeder\.watchdog_ms: must be an integer"):
+        load_config(path, environ={})
+
+
+@pytest.mark.parametrize(
+    ("patch", "key"),
+    [
+        ({"feeder": {"port": "/dev/x", "wheel_radius_m": "0.04"}}, "feeder.wheel_radius_m"),
+        ({"feeder": {"port": "/dev/x", "max_line_speed_m_s": True}}, "feeder.max_line_speed_m_s"),
+        ({"feeder": {"port": "/dev/x", "ticks_per_rev": "2048"}}, "feeder.ticks_per_rev"),
+        ({"feeder": {"port": "/dev/x", "ticks_per_rev": True}}, "feeder.ticks_per_rev"),
+        ({"feeder": {"port": "/dev/x", "max_current_a": "3"}}, "feeder.max_current_a"),
+        ({"feeder": {"port": "/dev/x", "max_current_a": INF}}, "feeder.max_current_a"),
+        ({"feeder": {"port": "/dev/x", "max_current_a": 0.0}}, "feeder.max_current_a"),
+        ({"feeder": {"port": "/dev/x", "min_supply_v": float("nan")}}, "feeder.min_supply_v"),
+        ({"feeder": {"port": "/dev/x", "min_supply_v": False}}, "feeder.min_supply_v"),
+        ({"feeder": {"port": 3}}, "feeder.port"),
+        ({"controller": {"loop_hz": "25"}}, "controller.loop_hz"),
+        ({"vehicle": {"mavlink": URL, "servo_surge_weights": [1.0, True]}},
+         "vehicle.servo_surge_weights"),
+        ({"vehicle": {"mavlink": URL, "signing_key": "ab" * 31}}, "vehicle.signing_key"),
+        ({"vehicle": {"mavlink": URL, "signing_key": "zz" * 32}}, "vehicle.signing_key"),
+        ({"vehicle": {"mavlink": URL, "signing_key": 12}}, "vehicle.signing_key"),
+        ({"vehicle": {"mavlink": URL, "signing_key": "ab" * 32, "signing_key_file": "k"}},
+         "vehicle.signing_key_file"),
+        ({"vehicle": {"mavlink": URL, "signing_key_file": "missing.key"}},
+         "vehicle.signing_key_file"),
+    ],
+)  # fmt: skip
+def test_numbers_are_finite_and_typed_and_keys_checked(patch: dict, key: str) -> None:
+    data = {"feeder": {"port": "/dev/x"}, "vehicle": {"mavlink": URL}} | patch
+    with pytest.raises(ConfigError) as exc:
+        parse_config(data)
+    assert str(exc.value).startswith(key + ":"), str(exc.value)
+    assert "unknown key" not in str(exc.value)  # refused for its value, not its name
+
+
+def test_board_limits_reach_the_core_params() -> None:
+    from app.runtime.factory import hardware_controller_for
+    from hardware.hw_rig import feeder_params
+
+    base = {"vehicle": {"mavlink": URL}}
+    default = parse_config(base | {"feeder": {"port": "/dev/x"}})
+    assert (default.feeder.max_current_a, default.feeder.min_supply_v) == (8.0, 10.5)
+    limits = {"port": "/dev/x", "max_current_a": 5, "min_supply_v": 22.0}
+    cfg = parse_config(base | {"feeder": limits})
+    params = feeder_params(cfg)
+    assert (params.max_current_a, params.min_supply_v) == (5.0, 22.0)
+    core = hardware_controller_for(cfg)
+    assert core.config.feeder.max_current_a == 5.0 and core.config.feeder.min_supply_v == 22.0
+
+
+def test_signing_key_inline_or_from_a_file_and_never_shown(tmp_path: Path) -> None:
+    key = bytes(range(32))
+    inline = parse_config(
+        {"feeder": {"port": "/dev/x"}, "vehicle": {"mavlink": URL, "signing_key": key.hex()}}
+    )
+    assert inline.vehicle.signing_key == key
+    (tmp_path / "mavlink.key").write_text("  " + key.hex().upper() + "\n")
+    path = tmp_path / "rig.toml"
+    path.write_text(MINIMAL + 'signing_key_file = "mavlink.key"\n')
+    cfg = load_config(path, environ={})
+    assert cfg.vehicle.signing_key == key
+    for text in (repr(cfg), str(cfg), repr(cfg.vehicle)):
+        assert key.hex() not in text.lower() and str(key) not in text
+    rig = build_hardware_rig(cfg)
+    assert rig.vehicle._signing_key == key  # type: ignore[attr-defined]
+    (tmp_path / "mavlink.key").write_text(key.hex()[:-1] + "g\n")
+    with pytest.raises(ConfigError) as exc:
+        load_config(path, environ={})
+    assert key.hex()[:20] not in str(exc.value) and "64 hexadecimal digits" in str(exc.value)
+
+
+@pytest.mark.parametrize(
+    "content",
+    [b'[feeder]\nport = "\xff"\n', b"x = " + b"[" * 3000 + b"]" * 3000, b"[feeder\n"],
+    ids=["bad-utf8", "deep", "not-toml"],
+)
+def test_serve_with_a_bad_rig_file_prints_one_line_and_fails(
+    tmp_path: Path, content: bytes, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from app.cli.main import main
+
+    bad = tmp_path / "bad.toml"
+    bad.write_bytes(content)
+    code = main(["serve", "--config", str(bad)])
+    err = capsys.readouterr().err
+    assert code != 0
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    assert str(bad) in err
+
+
+@pytest.mark.parametrize(
+    "content",
+    [b"coefficients = [1, 2]\n", b"\xff\xfe", b"x = " + b"[" * 40 + b"]" * 40 + b"\n"],
+    ids=["bad-table", "bad-utf8", "deep"],
+)
+def test_a_bad_flex_calibration_fails_when_the_rig_file_is_read(
+    tmp_path: Path, content: bytes
+) -> None:
+    """Not later, inside the server's start-up (where it was a traceback)."""
+    (tmp_path / "cal.toml").write_bytes(content)
+    path = tmp_path / "rig.toml"
+    path.write_text(MINIMAL + '[flex]\ncalibration = "cal.toml"\n')
+    with pytest.raises(ConfigError) as exc:
+        load_config(path, environ={})
+    message = str(exc.value)
+    assert "flex.calibration:" in message and "cal.toml" in message and "\n" not in message
