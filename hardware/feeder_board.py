@@ -414,7 +414,10 @@ class SerialFeederBoard(SerialFrameLink):
             self.firmware = frame.firmware
             if self.configured:
                 with self._lock:
-                    self._detail = f"open {self.port} firmware {frame.firmware}"
+                    self._detail = (
+                        f"open {self.port} firmware {frame.firmware}; "
+                        f"configured {self._config_text()}"
+                    )
         elif isinstance(frame, NakFrame):
             self.naks += 1
             if frame.seq in self._config_seqs and not self.configured:
