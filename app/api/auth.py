@@ -11,6 +11,7 @@ what, when, accepted or refused).
 
 from __future__ import annotations
 
+import asyncio
 import enum
 import hashlib
 import hmac
@@ -271,6 +272,19 @@ class AuditLog:
             fh.flush()
             os.fsync(fh.fileno())
         return entry
+
+    async def arecord(
+        self,
+        who: Principal | None,
+        action: str,
+        body: Any,
+        accepted: bool,
+        status: int,
+        reason: str = "",
+    ) -> dict[str, Any]:
+        """:meth:`record` from async code: the write and its fsync run in a worker thread, so
+        a slow disk never stalls the event loop that serves every console."""
+        return await asyncio.to_thread(self.record, who, action, body, accepted, status, reason)
 
     def tail(self, n: int) -> list[dict[str, Any]]:
         if not self.path.exists():

@@ -121,17 +121,17 @@ class Console:
                 elif (holder := self.lease.holder()) is not None:
                     raise LeaseError(f"control lease held by {holder.name}", holder)
             except Exception as exc:
-                self.audit.record(who, action, body, False, 409, str(exc))
+                await self.audit.arecord(who, action, body, False, 409, str(exc))
                 raise
         else:
             self.lease.touch(who)
         try:
             result = await self.runtime.submit(command, self.settings.command_timeout_s)
         except TimeoutError:
-            self.audit.record(who, action, body, False, 503, "no tick answered in time")
+            await self.audit.arecord(who, action, body, False, 503, "no tick answered in time")
             raise TickTimeout("the control loop did not answer in time") from None
         status = 200 if result.accepted else 409
-        self.audit.record(who, action, body, result.accepted, status, result.reason)
+        await self.audit.arecord(who, action, body, result.accepted, status, result.reason)
         if not result.accepted:
             raise CommandRefused(result.reason)
         return result

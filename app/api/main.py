@@ -140,12 +140,13 @@ async def _lease_watchdog(console: Console) -> None:
         if expired is None:
             continue
         who = Principal(Role.OPERATOR, expired.session, expired.name)
+        audit = console.audit.arecord
         reason = f"lease of {expired.name} expired (silent > {console.lease.timeout_s:g} s)"
         try:
             result = await console.runtime.submit(Stop(source="lease-timeout"), 1.0)
-            console.audit.record(who, "lease.expired+stop", None, result.accepted, 200, reason)
+            await audit(who, "lease.expired+stop", None, result.accepted, 200, reason)
         except Exception as exc:
-            console.audit.record(who, "lease.expired+stop", None, False, 503, f"{reason}: {exc}")
+            await audit(who, "lease.expired+stop", None, False, 503, f"{reason}: {exc}")
 
 
 def _recorded(runtime: RuntimeAPI, settings: Settings) -> RuntimeAPI:

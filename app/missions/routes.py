@@ -118,16 +118,18 @@ async def post_mission(
     try:
         mission = parse_mission(body)
     except MissionInvalid as exc:
-        console.audit.record(who, "mission.start", None, False, 422, str(exc))
+        await console.audit.arecord(who, "mission.start", None, False, 422, str(exc))
         return JSONResponse(status_code=422, content={"detail": exc.errors})
     console.lease.ensure(who)  # LeaseError -> 409
     runner = runner_of(request, console)
     try:
         status = runner.start(mission)
     except (MissionBusy, MissionRefused) as exc:
-        console.audit.record(who, "mission.start", {"name": mission.name}, False, 409, str(exc))
+        audit_body = {"name": mission.name}
+        await console.audit.arecord(who, "mission.start", audit_body, False, 409, str(exc))
         raise HTTPException(409, str(exc)) from None
-    console.audit.record(who, "mission.start", {"name": mission.name, "id": status.id}, True, 201)
+    audit_body = {"name": mission.name, "id": status.id}
+    await console.audit.arecord(who, "mission.start", audit_body, True, 201)
     return _out(status)
 
 
@@ -158,7 +160,7 @@ async def cancel_mission(
         status = await runner_of(request, console).cancel(mission_id, f"cancelled by {who.name}")
     except MissionNotFound as exc:
         raise HTTPException(404, str(exc)) from None
-    console.audit.record(who, "mission.cancel", {"id": mission_id}, True, 200)
+    await console.audit.arecord(who, "mission.cancel", {"id": mission_id}, True, 200)
     return _out(status)
 
 
@@ -173,5 +175,5 @@ async def resume_mission(
         status = runner_of(request, console).resume(mission_id)
     except MissionNotFound as exc:
         raise HTTPException(404, str(exc)) from None
-    console.audit.record(who, "mission.resume", {"id": mission_id}, True, 200)
+    await console.audit.arecord(who, "mission.resume", {"id": mission_id}, True, 200)
     return _out(status)

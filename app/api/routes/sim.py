@@ -43,16 +43,16 @@ async def put_rov(body: SimRovIn, console: ConsoleDep, who: OperatorDep) -> SimA
         else:
             await console.runtime.start_trajectory(body.name)
     except (ValueError, TypeError) as exc:
-        console.audit.record(who, "sim.rov", dump, False, 422, str(exc))
+        await console.audit.arecord(who, "sim.rov", dump, False, 422, str(exc))
         loc = ("name",) if body.kind == "trajectory" else ()
         raise InvalidValue(loc, str(exc)) from None
     except NotSimulated as exc:
-        console.audit.record(who, "sim.rov", dump, False, 409, str(exc))
+        await console.audit.arecord(who, "sim.rov", dump, False, 409, str(exc))
         raise
     except Exception as exc:
-        console.audit.record(who, "sim.rov", dump, False, 409, str(exc))
+        await console.audit.arecord(who, "sim.rov", dump, False, 409, str(exc))
         raise
-    console.audit.record(who, "sim.rov", dump, True, 200)
+    await console.audit.arecord(who, "sim.rov", dump, True, 200)
     return SimAppliedOut(accepted=True, applied=dump)
 
 
@@ -68,10 +68,10 @@ async def put_current(body: SimCurrentIn, console: ConsoleDep, who: OperatorDep)
         console.lease.ensure(who)
         await console.runtime.set_current(body.current_m_s)
     except ValueError as exc:
-        console.audit.record(who, "sim.current", dump, False, 422, str(exc))
+        await console.audit.arecord(who, "sim.current", dump, False, 422, str(exc))
         raise InvalidValue(("current_m_s",), str(exc)) from None
     except Exception as exc:
-        console.audit.record(who, "sim.current", dump, False, 409, str(exc))
+        await console.audit.arecord(who, "sim.current", dump, False, 409, str(exc))
         raise
-    console.audit.record(who, "sim.current", dump, True, 200)
+    await console.audit.arecord(who, "sim.current", dump, True, 200)
     return SimAppliedOut(accepted=True, applied=dump)
