@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from controller.config import Gains
 from controller.params import FeederParams
 
 
@@ -144,6 +145,29 @@ def rate_limit(target: float, previous: float, max_step: float) -> float:
     return clamp(target, previous - max_step, previous + max_step)
 
 
+@dataclass(frozen=True, slots=True)
+class SpeedGains:
+    """The speed loop's gains (controller.config.Gains, speed_* and pwm_* fields)."""
+
+    kp_pwm_s_m: float  # PWM duty per m/s of speed error
+    ki_pwm_m: float  # PWM duty per metre of the error sum
+    integral_bound_m: float  # anti-windup: |sum(e dt)| <= this
+    filter_tau_s: float  # low-pass on the bounded raw PWM (0: no filter)
+    rate_limit_1_s: float  # max |d pwm / dt| (duty per second)
+    feedforward_pwm_s_m: float = 0.0  # PWM duty per m/s of target speed
+
+    @classmethod
+    def from_gains(cls, gains: Gains) -> SpeedGains:
+        return cls(
+            gains.speed_kp_pwm_s_m,
+            gains.speed_ki_pwm_m,
+            gains.speed_integral_bound_m,
+            gains.pwm_filter_tau_s,
+            gains.pwm_rate_limit_1_s,
+            gains.speed_feedforward_pwm_s_m,
+        )
+
+
 class SpeedLoop:
     """PI speed loop with anti-windup, PWM bound, low-pass filter and PWM rate limit.
 
@@ -158,6 +182,7 @@ class SpeedLoop:
     __slots__ = (
         "bound_m",
         "filtered",
+        "gains",
         "integral_m",
         "kff",
         "ki",
@@ -168,45 +193,25 @@ class SpeedLoop:
         "tau_s",
     )
 
-    def __init__(
-        self,
-        kp_pwm_s_m: float,
-        ki_pwm_m: float,
-        integral_bound_m: float,
-        filter_tau_s: float,
-        rate_limit_1_s: float,
-        feedforward_pwm_s_m: float = 0.0,
-    ) -> None:
+    def __init__(self, gains: SpeedGains) -> None:
         self.ki = 0.0
         self.integral_m = 0.0
         self.raw = 0.0
         self.filtered = 0.0
         self.pwm = 0.0
-        self.set_gains(
-            kp_pwm_s_m,
-            ki_pwm_m,
-            integral_bound_m,
-            filter_tau_s,
-            rate_limit_1_s,
-            feedforward_pwm_s_m,
-        )
+        self.set_gains(gains)
 
-    def set_gains(
-        self,
-        kp_pwm_s_m: float,
-        ki_pwm_m: float,
-        integral_bound_m: float,
-        filter_tau_s: float,
-        rate_limit_1_s: float,
-        feedforward_pwm_s_m: float = 0.0,
-    ) -> None:
+    def set_gains(self, gains: SpeedGains) -> None:
         """New gains between ticks, keeping the output (bumpless): the integral is re-seeded
         so that ki I reproduces the current ki I (clamped to the new bound)."""
         held = self.ki * self.integral_m
-        self.kp, self.ki, self.bound_m = kp_pwm_s_m, ki_pwm_m, integral_bound_m
-        self.tau_s, self.rate_1_s, self.kff = filter_tau_s, rate_limit_1_s, feedforward_pwm_s_m
+        self.gains = gains
+        # flat copies: the hot path reads them every tick
+        self.kp, self.ki, self.bound_m = gains.kp_pwm_s_m, gains.ki_pwm_m, gains.integral_bound_m
+        self.tau_s, self.rate_1_s = gains.filter_tau_s, gains.rate_limit_1_s
+        self.kff = gains.feedforward_pwm_s_m
         self.integral_m = clamp(
-            held / ki_pwm_m if ki_pwm_m > 0.0 else 0.0, -integral_bound_m, integral_bound_m
+            held / self.ki if self.ki > 0.0 else 0.0, -self.bound_m, self.bound_m
         )
 
     def reset(self, pwm: float = 0.0, target_m_s: float = 0.0, measured_m_s: float = 0.0) -> None:

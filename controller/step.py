@@ -39,6 +39,7 @@ from controller.commands import (
 from controller.config import ControllerConfig
 from controller.feeder import (
     LengthCounter,
+    SpeedGains,
     SpeedLoop,
     clamp,
     length_limit_verdict,
@@ -164,15 +165,7 @@ class FeederController:
         self._mode: Mode = initial_mode
         self._previous_mode: Mode | None = None
         self._length = LengthCounter(config.initial_length_m, config.feeder)
-        g = config.gains
-        self._loop = SpeedLoop(
-            g.speed_kp_pwm_s_m,
-            g.speed_ki_pwm_m,
-            g.speed_integral_bound_m,
-            g.pwm_filter_tau_s,
-            g.pwm_rate_limit_1_s,
-            g.speed_feedforward_pwm_s_m,
-        )
+        self._loop = SpeedLoop(SpeedGains.from_gains(config.gains))
         self._v_target = 0.0
         self._braked = True  # start held: the first powered tick starts from rest (bumpless)
         self._disabled = False
@@ -241,15 +234,7 @@ class FeederController:
                 self._length.rebase(config.feeder)
         if self._length.ticks is None and config.initial_length_m != old.initial_length_m:
             self._length = LengthCounter(config.initial_length_m, config.feeder)
-        g = config.gains
-        self._loop.set_gains(
-            g.speed_kp_pwm_s_m,
-            g.speed_ki_pwm_m,
-            g.speed_integral_bound_m,
-            g.pwm_filter_tau_s,
-            g.pwm_rate_limit_1_s,
-            g.speed_feedforward_pwm_s_m,
-        )
+        self._loop.set_gains(SpeedGains.from_gains(config.gains))
         if self._release is not None:
             top = (
                 config.limits.max_line_speed_m_s

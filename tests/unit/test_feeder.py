@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 
 from controller.feeder import (
     LengthCounter,
+    SpeedGains,
     SpeedLoop,
     approach_speed_cap_m_s,
     clamp,
@@ -68,7 +69,13 @@ def test_line_speed_is_omega_r() -> None:
 
 def test_pi_steps_by_hand_without_filter() -> None:
     loop = SpeedLoop(
-        kp_pwm_s_m=0.5, ki_pwm_m=2.0, integral_bound_m=10.0, filter_tau_s=0.0, rate_limit_1_s=1000.0
+        SpeedGains(
+            kp_pwm_s_m=0.5,
+            ki_pwm_m=2.0,
+            integral_bound_m=10.0,
+            filter_tau_s=0.0,
+            rate_limit_1_s=1000.0,
+        )
     )
     # e = 1.0 - 0.2 = 0.8; I = 0.08; raw = 0.5*0.8 + 2*0.08 = 0.56
     assert loop.update(1.0, 0.2, 0.1) == pytest.approx(0.56)
@@ -81,7 +88,13 @@ def test_pi_steps_by_hand_without_filter() -> None:
 
 def test_low_pass_filter_by_hand() -> None:
     loop = SpeedLoop(
-        kp_pwm_s_m=0.5, ki_pwm_m=0.0, integral_bound_m=1.0, filter_tau_s=0.1, rate_limit_1_s=1000.0
+        SpeedGains(
+            kp_pwm_s_m=0.5,
+            ki_pwm_m=0.0,
+            integral_bound_m=1.0,
+            filter_tau_s=0.1,
+            rate_limit_1_s=1000.0,
+        )
     )
     # raw = 0.5 * 1.0 = 0.5 every step; alpha = 1 - exp(-0.04/0.1) = 0.329680
     alpha = 1.0 - math.exp(-0.4)
@@ -92,7 +105,13 @@ def test_low_pass_filter_by_hand() -> None:
 
 def test_raw_pwm_is_bounded_before_the_filter() -> None:
     loop = SpeedLoop(
-        kp_pwm_s_m=10.0, ki_pwm_m=0.0, integral_bound_m=1.0, filter_tau_s=0.0, rate_limit_1_s=1000.0
+        SpeedGains(
+            kp_pwm_s_m=10.0,
+            ki_pwm_m=0.0,
+            integral_bound_m=1.0,
+            filter_tau_s=0.0,
+            rate_limit_1_s=1000.0,
+        )
     )
     assert loop.update(1.0, 0.0, 0.04) == 1.0
     assert loop.raw == 1.0
@@ -102,11 +121,13 @@ def test_raw_pwm_is_bounded_before_the_filter() -> None:
 def test_anti_windup_bounds_the_integral_under_saturation() -> None:
     bound = 0.3
     loop = SpeedLoop(
-        kp_pwm_s_m=0.6,
-        ki_pwm_m=4.0,
-        integral_bound_m=bound,
-        filter_tau_s=0.0,
-        rate_limit_1_s=1000.0,
+        SpeedGains(
+            kp_pwm_s_m=0.6,
+            ki_pwm_m=4.0,
+            integral_bound_m=bound,
+            filter_tau_s=0.0,
+            rate_limit_1_s=1000.0,
+        )
     )
     # wheel stalled at 0 with a 1 m/s target for 10 s: the unbounded sum would be 10 m
     for _ in range(250):
@@ -124,7 +145,13 @@ def test_anti_windup_bounds_the_integral_under_saturation() -> None:
 
 def test_rate_limit_bounds_each_step() -> None:
     loop = SpeedLoop(
-        kp_pwm_s_m=10.0, ki_pwm_m=0.0, integral_bound_m=1.0, filter_tau_s=0.0, rate_limit_1_s=5.0
+        SpeedGains(
+            kp_pwm_s_m=10.0,
+            ki_pwm_m=0.0,
+            integral_bound_m=1.0,
+            filter_tau_s=0.0,
+            rate_limit_1_s=5.0,
+        )
     )
     assert loop.update(1.0, 0.0, 0.04) == pytest.approx(0.2)  # 5 /s * 0.04 s
     assert loop.update(1.0, 0.0, 0.04) == pytest.approx(0.4)
@@ -133,7 +160,13 @@ def test_rate_limit_bounds_each_step() -> None:
 
 def test_reset_seeds_the_integral_for_a_bumpless_start() -> None:
     loop = SpeedLoop(
-        kp_pwm_s_m=0.6, ki_pwm_m=4.0, integral_bound_m=0.3, filter_tau_s=0.05, rate_limit_1_s=5.0
+        SpeedGains(
+            kp_pwm_s_m=0.6,
+            ki_pwm_m=4.0,
+            integral_bound_m=0.3,
+            filter_tau_s=0.05,
+            rate_limit_1_s=5.0,
+        )
     )
     loop.reset(pwm=0.25, target_m_s=0.3, measured_m_s=0.3)
     assert loop.integral_m == pytest.approx(0.25 / 4.0)
@@ -142,15 +175,15 @@ def test_reset_seeds_the_integral_for_a_bumpless_start() -> None:
 
 
 def test_set_gains_keeps_the_integral_term() -> None:
-    loop = SpeedLoop(0.6, 4.0, 0.3, 0.0, 1000.0)
+    loop = SpeedLoop(SpeedGains(0.6, 4.0, 0.3, 0.0, 1000.0))
     loop.reset(pwm=0.4, target_m_s=0.0, measured_m_s=0.0)  # ki I = 0.4
-    loop.set_gains(0.6, 2.0, 0.3, 0.0, 1000.0)
+    loop.set_gains(SpeedGains(0.6, 2.0, 0.3, 0.0, 1000.0))
     assert 2.0 * loop.integral_m == pytest.approx(0.4)
     assert loop.update(0.0, 0.0, 0.04) == pytest.approx(0.4)
 
 
 def test_slew_to_zero() -> None:
-    loop = SpeedLoop(0.6, 4.0, 0.3, 0.0, 5.0)
+    loop = SpeedLoop(SpeedGains(0.6, 4.0, 0.3, 0.0, 5.0))
     loop.reset(pwm=0.5)
     assert loop.slew_to_zero(0.04) == pytest.approx(0.3)
     assert loop.slew_to_zero(0.04) == pytest.approx(0.1)
@@ -201,7 +234,7 @@ def test_speed_loop_invariants(
     tau: float,
     rate: float,
 ) -> None:
-    loop = SpeedLoop(kp, ki, bound, tau, rate)
+    loop = SpeedLoop(SpeedGains(kp, ki, bound, tau, rate))
     prev = 0.0
     for target, measured, dt in steps:
         pwm = loop.update(target, measured, dt)
