@@ -441,7 +441,8 @@ def voltage_to_resistance_ohm(voltage_v: float, supply_v: float, divider_ohm: fl
 @dataclass(frozen=True, slots=True)
 class FlexReading:
     """What the chain makes of one sample. When ``valid`` is False the numbers are None (never
-    NaN) and ``reason`` says why; ``in_range`` is False when the signal had to be trimmed."""
+    NaN) and ``reason`` says why; ``in_range`` is False when the signal had to be trimmed.
+    Implements ``controller.step.GapReading`` (gap_m, valid, in_range, reason, signal_ohm)."""
 
     t_s: float
     seq: int

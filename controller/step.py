@@ -99,13 +99,28 @@ _FREE = FeederCommand(pwm=0.0, enable=False, brake=False)
 
 
 class GapReading(Protocol):
-    """What the flex chain returns for one sample (controller.sensing.FlexChain)."""
+    """What the tick reads from the flex chain's answer to one sample
+    (controller.sensing.FlexReading implements it)."""
 
     @property
-    def gap_m(self) -> float | None: ...
+    def gap_m(self) -> float | None:
+        """The gap; used only when ``valid`` (non-finite counts as unknown)."""
 
     @property
-    def valid(self) -> bool: ...
+    def valid(self) -> bool:
+        """False: no usable gap from this sample (``reason`` says why)."""
+
+    @property
+    def in_range(self) -> bool:
+        """False: the signal was trimmed to the calibrated range (gap at the range's end)."""
+
+    @property
+    def reason(self) -> str:
+        """Why the reading is invalid ('' when valid)."""
+
+    @property
+    def signal_ohm(self) -> float | None:
+        """The centred, filtered signal fed to the cubic (shown, recorded)."""
 
 
 class GapSensor(Protocol):
@@ -299,14 +314,10 @@ class FeederController:
                 reading = self._sensor.update(flex)
                 valid = bool(reading.valid)
                 self._gap_m = _finite_or_none(reading.gap_m) if valid else None
-                # optional fields of controller.sensing.FlexReading
-                self._gap_in_range = getattr(reading, "in_range", True) is not False
-                reason = getattr(reading, "reason", "")
-                self._flex_reason = reason if isinstance(reason, str) and not valid else ""
-                signal = getattr(reading, "signal_ohm", getattr(reading, "signal", None))
-                self._flex_signal = (
-                    _finite_or_none(float(signal)) if isinstance(signal, int | float) else None
-                )
+                self._gap_in_range = bool(reading.in_range)
+                self._flex_reason = reading.reason if not valid else ""
+                signal = reading.signal_ohm
+                self._flex_signal = _finite_or_none(float(signal)) if signal is not None else None
                 if self._gap_m is not None:
                     self._gap_rate.update(self._gap_m, flex.t_s, cfg.gains.gap_rate_tau_s)
         flex_age = sample_age_s(t, flex.t_s if flex is not None else None)

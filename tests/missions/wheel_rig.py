@@ -22,14 +22,9 @@ from controller.signals import (
 )
 from controller.step import FeederController
 from hardware.interfaces import LinkState, LinkStatus
+from tests.doubles import SettableGap
 
 LOOP_HZ = 25.0
-
-
-@dataclass(frozen=True)
-class Reading:
-    gap_m: float | None
-    valid: bool = True
 
 
 class World:
@@ -111,14 +106,6 @@ class Vehicle(_Link):
     def publish(self, status: TetherStatus) -> None: ...
 
 
-class GapFromWorld:
-    def __init__(self, world: World) -> None:
-        self.world = world
-
-    def update(self, sample: FlexSample) -> Reading:
-        return Reading(self.world.gap_m, self.world.gap_m is not None)
-
-
 class LinearModel:
     def target_gap_m(self, speed_m_s: float) -> float:
         return 0.5 + 0.5 * abs(speed_m_s)
@@ -171,7 +158,8 @@ def build(
     w = world if world is not None else World()
     cfg = ControllerConfig(loop_hz=loop_hz, initial_length_m=10.0)
     rig = WheelRig(cfg, w)
-    controller = FeederController(cfg, LinearModel(), GapFromWorld(w), mode)
+    gap = SettableGap(source=lambda: w.gap_m, invalid_reason="")  # invalid when None
+    controller = FeederController(cfg, LinearModel(), gap, mode)
     runtime = Runtime(
         rig,  # type: ignore[arg-type]
         controller,  # type: ignore[arg-type]

@@ -4,7 +4,6 @@ ticks of each mode through the pure tick (acceleration-limited P step with expli
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import pytest
 
@@ -23,6 +22,7 @@ from controller.modes import (
 )
 from controller.signals import FeederFeedback, FlexSample, SpeedSource, VehicleTelemetry
 from controller.step import FeederController, TickInputs
+from tests.doubles import SettableGap
 
 
 class LinearModel:
@@ -35,22 +35,6 @@ class LinearModel:
 class NanModel:
     def target_gap_m(self, speed_m_s: float) -> float:
         return math.nan
-
-
-@dataclass(frozen=True)
-class Reading:
-    gap_m: float | None
-    valid: bool = True
-
-
-class FixedGap:
-    """Gap sensor at the true edge: the reading is the known gap."""
-
-    def __init__(self, gap_m: float) -> None:
-        self.gap_m = gap_m
-
-    def update(self, sample: FlexSample) -> Reading:
-        return Reading(self.gap_m)
 
 
 def test_gap_p_by_hand() -> None:
@@ -154,7 +138,7 @@ def run_mode(
     """Target line speeds of the first ``ticks`` ticks (the first one applies the switch; the
     first tick's dt is 1 / loop_hz = 0.04 s) after switching to ``mode`` with the
     wheel at rest (the measured speed stays 0: only the outer loop and the limits act)."""
-    c = FeederController(CFG, LinearModel(), FixedGap(gap))
+    c = FeederController(CFG, LinearModel(), SettableGap(gap))
     out = []
     for k in range(ticks):
         t = k * DT
@@ -196,7 +180,7 @@ def test_gap_mode_with_the_rov_still_pays_out_only_beyond_the_deadband() -> None
 
 def test_gap_target_reference_shaping_by_hand() -> None:
     cfg = ControllerConfig(gains=Gains(gap_kp_1_s=3.0), gap=GapTargets(target_tau_s=1.0))
-    c = FeederController(cfg, LinearModel(), FixedGap(0.9))
+    c = FeederController(cfg, LinearModel(), SettableGap(0.9))
     targets = []
     for k in range(4):
         t = k * DT
@@ -248,7 +232,7 @@ def test_hybrid_p_part_gated() -> None:
 
 
 def test_length_mode_steps_toward_the_target() -> None:
-    c = FeederController(CFG, LinearModel(), FixedGap(0.7))
+    c = FeederController(CFG, LinearModel(), SettableGap(0.7))
     out = []
     for k in range(12):
         t = k * DT
@@ -265,7 +249,7 @@ def test_length_mode_steps_toward_the_target() -> None:
     "mode", [Mode.HOLD, Mode.FIXED_NO_COMPLIANT, Mode.PASSIVE, Mode.PASSIVE_SLACK]
 )
 def test_fixed_length_modes_brake(mode: Mode) -> None:
-    c = FeederController(CFG, LinearModel(), FixedGap(0.7), initial_mode=Mode.GAP)
+    c = FeederController(CFG, LinearModel(), SettableGap(0.7), initial_mode=Mode.GAP)
     o = c.tick(
         TickInputs(
             0.0, feedback(0.0, 0), FlexSample(0.0, 0, 2000), vehicle(0.0, 0), (SetMode(mode),)
@@ -276,7 +260,7 @@ def test_fixed_length_modes_brake(mode: Mode) -> None:
 
 
 def test_passive_taut_is_unpowered() -> None:
-    c = FeederController(CFG, LinearModel(), FixedGap(0.7))
+    c = FeederController(CFG, LinearModel(), SettableGap(0.7))
     o = c.tick(TickInputs(0.0, feedback(0.0, 0), None, None, (SetMode(Mode.PASSIVE_TAUT),)))
     assert o.feeder_command.enable is False and o.feeder_command.brake is False
     assert o.feeder_command.pwm == 0.0

@@ -5,7 +5,6 @@ refusals with reasons."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import pytest
 from hypothesis import given, settings
@@ -31,6 +30,7 @@ from controller.signals import (
     VehicleTelemetry,
 )
 from controller.step import FeederController, TickInputs, TickOutput
+from tests.doubles import SettableGap
 
 DT = 0.04
 HOLD = FeederCommand.hold()
@@ -39,28 +39,6 @@ HOLD = FeederCommand.hold()
 class LinearModel:
     def target_gap_m(self, speed_m_s: float) -> float:
         return 0.5 + 0.5 * abs(speed_m_s)
-
-
-@dataclass(frozen=True)
-class Reading:
-    """Shaped like controller.sensing.FlexReading (gap_m, valid; optional in_range, reason)."""
-
-    gap_m: float | None
-    valid: bool = True
-    in_range: bool = True
-    reason: str = ""
-
-
-class SettableGap:
-    def __init__(self, gap_m: float | None, valid: bool = True) -> None:
-        self.gap_m = gap_m
-        self.valid = valid
-        self.in_range = True
-
-    def update(self, sample: FlexSample) -> Reading:
-        return Reading(
-            self.gap_m, self.valid, self.in_range, "" if self.valid else "sensor open circuit"
-        )
 
 
 def fb(

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -31,6 +31,7 @@ from controller.signals import (
     VehicleTelemetry,
 )
 from controller.step import FeederController, TickInputs, TickOutput
+from tests.doubles import SettableGap
 
 DT = 0.04
 CFG = ControllerConfig()
@@ -105,20 +106,6 @@ class ConstantModel:
 
     def target_gap_m(self, speed_m_s: float) -> float:
         return self.gap_m
-
-
-@dataclass(frozen=True)
-class Reading:
-    gap_m: float | None
-    valid: bool = True
-
-
-class SettableGap:
-    def __init__(self, gap_m: float) -> None:
-        self.gap_m = gap_m
-
-    def update(self, sample: FlexSample) -> Reading:
-        return Reading(self.gap_m)
 
 
 class Rig:
