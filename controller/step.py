@@ -1,16 +1,24 @@
 """The pure tick of the feeder controller: measurements and operator commands in, one
 FeederCommand and a status out (Figure 14, Sections 3.5, 4.2 and 4.3; docs/control.md).
 
-``FeederController.tick(inputs)`` runs, in this order:
+``FeederController.tick(inputs)`` is six named phases, each handing a small frozen record to
+the next (as ros2_controllers' ``update_and_write_commands``):
 
-1. input ages and verdicts (controller.safety): feeder, flex, vehicle; length from the encoder
-   (controller.feeder.LengthCounter); the flex chain on each *new* flex sample; stall detector;
-2. operator commands, each answered by a CommandResult (refusals carry one clear sentence);
-3. release completion and auto-release (V-system stretched for ``release.stretched_time_s``);
-4. the fail-safes (hold the feeder: brake, PWM 0) or the mode's outer loop (controller.modes)
-   -> requested line speed -> speed bound, length caps, acceleration limit -> PI speed loop ->
-   bounded, low-pass filtered, rate-limited PWM (controller.feeder.SpeedLoop);
-5. status, alarms and the TetherStatus for the vehicle link.
+1. measure (:class:`Measurements`): input ages and verdicts (controller.safety) of the feeder,
+   flex and vehicle samples; length from the encoder (controller.feeder.LengthCounter); the
+   flex chain on each *new* flex sample; the encoder stall detector;
+2. apply commands: each operator command answered by a CommandResult (refusals carry one
+   clear sentence);
+3. supervise release (:class:`ReleaseWatch`): release completion and auto-release (V-system
+   stretched for ``release.stretched_time_s``);
+4. target (:class:`Targets`): the mode's target gap, the fail-safe verdict, the outer loop's
+   requested line speed (controller.modes), the speed bound and the length caps;
+5. drive: hold (brake, PWM 0), free-wheel, or acceleration limit -> PI speed loop -> bounded,
+   low-pass filtered, rate-limited PWM (controller.feeder.SpeedLoop);
+6. report: status, alarms and the TetherStatus for the vehicle link.
+
+The controller's state lives in a few records: the feeder's (length counter, stall
+detector), the flex chain's last reading, the targets, the brake and free-wheel, the release.
 
 Deterministic: the same inputs give the same outputs. No clock, no I/O; dt is the difference of
 consecutive ``t_s`` (the first tick uses 1 / loop_hz), bounded to [0, 1] s.
@@ -19,7 +27,7 @@ consecutive ``t_s`` (the first tick uses 1 / loop_hz), bounded to [0, 1] s.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Protocol
 
 from controller.commands import (
@@ -39,6 +47,7 @@ from controller.commands import (
 from controller.config import ControllerConfig
 from controller.feeder import (
     LengthCounter,
+    LengthLimitVerdict,
     SpeedGains,
     SpeedLoop,
     clamp,
@@ -88,7 +97,10 @@ __all__ = [
     "FeederController",
     "GapReading",
     "GapSensor",
+    "Measurements",
+    "ReleaseWatch",
     "TargetGapModel",
+    "Targets",
     "TickInputs",
     "TickOutput",
 ]
@@ -154,6 +166,103 @@ class TickOutput:
     tether_status: TetherStatus
 
 
+# ---------------------------------------------------------------------------- phase records
+
+
+@dataclass(frozen=True, slots=True)
+class Measurements:
+    """Phase 1: what this tick knows of the world (None: unknown or stale)."""
+
+    t_s: float
+    dt_s: float
+    verdict: InputVerdict  # ages and freshness of the three inputs
+    feeder_ok: bool  # feeder sample fresh and without a problem
+    line_speed_m_s: float  # measured omega R (0 without a usable sample)
+    ticks: int | None  # newest encoder count
+    length_m: float  # deployed length from the encoder
+    motor_current_a: float | None  # of the newest feeder sample
+    gap_m: float | None  # fresh and valid
+    flex_counts: int | None  # fresh
+    flex_signal: float | None  # fresh
+    rov_speed_m_s: float | None  # fresh vehicle telemetry only
+    rov_command_m_s: float | None  # the speed command, else the speed
+    rov_speed_source: SpeedSource
+    depth_m: float | None
+
+
+@dataclass(frozen=True, slots=True)
+class ReleaseWatch:
+    """Phase 3: the stretched V-system's verdict after any auto-release started."""
+
+    stretched_long: bool  # stretched for release.stretched_time_s, no release started
+    auto_refused: str  # why no auto-release started ('' or a parenthesis for the alarm)
+    mode: Mode  # the mode the reference target gap below is for
+    reference_gap_m: float  # that mode's unshaped target gap (the target phase reuses it)
+
+
+@dataclass(frozen=True, slots=True)
+class Targets:
+    """Phase 4: what the drive phase is asked to do."""
+
+    mode: Mode
+    gap_m: float  # the mode's target gap (shaped in gap mode)
+    failsafe: bool  # hold the feeder: an input the mode needs is stale or faulty
+    request_m_s: float  # the outer loop's line speed (0 when held, free or braked)
+    max_speed_m_s: float  # configured limit, or the operator's when lower
+    limits: LengthLimitVerdict  # caps from the deployed-length limits
+
+
+# ---------------------------------------------------------------------------- state records
+
+
+@dataclass(slots=True)
+class _FeederState:
+    """The encoder's length counter, the stall detector and the last feeder sample seen."""
+
+    length: LengthCounter
+    stall: EncoderStallDetector = field(default_factory=EncoderStallDetector)
+    key: tuple[int, float] | None = None  # (seq, t_s) of the last sample given to the stall
+
+
+@dataclass(slots=True)
+class _FlexState:
+    """The flex chain's last reading (kept between new samples) and the gap's derivative."""
+
+    key: tuple[int, float] | None = None  # (seq, t_s) of the last sample given to the chain
+    gap_m: float | None = None
+    in_range: bool = True
+    reason: str = ""
+    signal: float | None = None
+    rate: GapRate = field(default_factory=GapRate)
+
+
+@dataclass(slots=True)
+class _TargetState:
+    """Operator targets, the shaped gap target, the hybrid gate and the target line speed."""
+
+    length_m: float | None = None  # length mode
+    gap_override_m: float | None = None  # gap mode
+    max_line_speed_m_s: float | None = None  # operator limit (<= the configured one)
+    shaped_gap_m: float | None = None  # gap mode: the model's target through the low-pass
+    line_speed_m_s: float = 0.0  # after the acceleration limit: what the PI tracks
+    hybrid: HybridGate = field(default_factory=HybridGate)
+
+
+@dataclass(slots=True)
+class _BrakeState:
+    """Brake and free-wheel: the start is held so the first powered tick starts from rest."""
+
+    braked: bool = True
+    free_wheeling: bool = False  # driver disabled (passive_taut)
+    zero_since_t_s: float | None = None  # braked mode at zero target speed since
+
+
+@dataclass(slots=True)
+class _ReleaseState:
+    run: ReleaseRun | None = None
+    stretched_since_t_s: float | None = None
+
+
 def _finite_or_none(x: float | None) -> float | None:
     return x if x is not None and math.isfinite(x) else None
 
@@ -179,30 +288,14 @@ class FeederController:
         self._sensor = gap_sensor
         self._mode: Mode = initial_mode
         self._previous_mode: Mode | None = None
-        self._length = LengthCounter(config.initial_length_m, config.feeder)
-        self._loop = SpeedLoop(SpeedGains.from_gains(config.gains))
-        self._v_target = 0.0
-        self._braked = True  # start held: the first powered tick starts from rest (bumpless)
-        self._disabled = False
-        self._zero_since_t_s: float | None = None
         self._last_t_s: float | None = None
-        self._flex_key: tuple[int, float] | None = None
-        self._feeder_key: tuple[int, float] | None = None
-        self._gap_m: float | None = None
-        self._gap_in_range = True
-        self._flex_reason = ""
-        self._flex_signal: float | None = None
-        self._gap_rate = GapRate()
-        self._hybrid = HybridGate()
-        self._target_length_m: float | None = None
-        self._gap_override_m: float | None = None
-        self._operator_max_speed_m_s: float | None = None
-        self._release: ReleaseRun | None = None
-        self._stall = EncoderStallDetector()
-        self._stretched_since_t_s: float | None = None
+        self._loop = SpeedLoop(SpeedGains.from_gains(config.gains))
+        self._feeder = _FeederState(LengthCounter(config.initial_length_m, config.feeder))
+        self._flex = _FlexState()
+        self._targets = _TargetState()
+        self._brake = _BrakeState()
+        self._release = _ReleaseState()
         self._alarm_since: dict[AlarmCode, float] = {}
-        self._last_output: TickOutput | None = None
-        self._target_filt_m: float | None = None
         self._limit_override = False
 
     # ------------------------------------------------------------------ properties
@@ -216,7 +309,7 @@ class FeederController:
 
     @property
     def length_m(self) -> float:
-        return self._length.length_m
+        return self._feeder.length.length_m
 
     @property
     def integral_m(self) -> float:
@@ -242,460 +335,146 @@ class FeederController:
         except ValueError as exc:
             return CommandResult(marker, False, f"configuration refused: {exc}", t)
         old = self._cfg
+        fs = self._feeder
         if config.feeder != old.feeder:
-            if self._length.ticks is None:
-                self._length = LengthCounter(self._length.length_m, config.feeder)
+            if fs.length.ticks is None:
+                fs.length = LengthCounter(fs.length.length_m, config.feeder)
             else:
-                self._length.rebase(config.feeder)
-        if self._length.ticks is None and config.initial_length_m != old.initial_length_m:
-            self._length = LengthCounter(config.initial_length_m, config.feeder)
+                fs.length.rebase(config.feeder)
+        if fs.length.ticks is None and config.initial_length_m != old.initial_length_m:
+            fs.length = LengthCounter(config.initial_length_m, config.feeder)
         self._loop.set_gains(SpeedGains.from_gains(config.gains))
-        if self._release is not None:
-            top = (
-                config.limits.max_line_speed_m_s
-                if self._release.auto
-                else config.release.max_speed_m_s
-            )
-            self._release.speed_m_s = min(self._release.speed_m_s, top)
+        run = self._release.run
+        if run is not None:
+            top = config.limits.max_line_speed_m_s if run.auto else config.release.max_speed_m_s
+            run.speed_m_s = min(run.speed_m_s, top)
+        tg = self._targets
         if (
-            self._operator_max_speed_m_s is not None
-            and self._operator_max_speed_m_s > config.limits.max_line_speed_m_s
+            tg.max_line_speed_m_s is not None
+            and tg.max_line_speed_m_s > config.limits.max_line_speed_m_s
         ):
-            self._operator_max_speed_m_s = None
-        if self._target_length_m is not None:
-            self._target_length_m = clamp(
-                self._target_length_m, config.limits.min_length_m, config.limits.max_length_m
-            )
+            tg.max_line_speed_m_s = None
+        if tg.length_m is not None:
+            tg.length_m = clamp(tg.length_m, config.limits.min_length_m, config.limits.max_length_m)
         self._cfg = config
         return CommandResult(marker, True, "", t)
 
     # ------------------------------------------------------------------ the tick
     def tick(self, inputs: TickInputs) -> TickOutput:
+        """One control period (Figure 14). Called every tick; must not block."""
+        # 1. measure: ages and verdicts, length and speed from the encoder, the flex chain
+        m = self._measure(inputs)
+        # 2. apply commands: each answered (a refusal says why in one sentence)
+        results = tuple(self._apply(c, m) for c in inputs.commands)
+        # 3. supervise release: end a finished one, start an auto-release when stretched
+        watch = self._supervise_release(m)
+        # 4. target: target gap, fail-safe verdict, the outer loop's request, the limits
+        targets = self._target(m, watch)
+        # 5. drive: hold, free-wheel, or acceleration limit -> PI speed loop -> PWM
+        command = self._drive(m, targets)
+        # 6. report: status, alarms, the TetherStatus for the vehicle
+        return self._report(m, targets, watch, command, results)
+
+    # ------------------------------------------------------------------ 1. measure
+    def _measure(self, inputs: TickInputs) -> Measurements:
+        """Ages and verdicts of the three inputs; the feeder first (a stall latched here
+        switches to hold before the commands), then the flex chain, then the vehicle."""
         cfg = self._cfg
-        lim = cfg.limits
+        st = cfg.staleness
         t = inputs.t_s
         last = self._last_t_s
         dt = cfg.dt_s if last is None else clamp(t - last, 0.0, _MAX_DT_S)
         self._last_t_s = t
-        R = cfg.feeder.wheel_radius_m
-        mpt = self._length.metres_per_tick
 
-        # 1. inputs ---------------------------------------------------------------
         fb = inputs.feeder
         feeder_age = sample_age_s(t, fb.t_s if fb is not None else None)
         problem = feedback_problem(fb) if fb is not None else None
-        feeder_fresh = is_fresh(feeder_age, cfg.staleness.feeder_max_age_s)
-        v_meas = 0.0
-        ticks: int | None = self._length.ticks
-        if fb is not None and feedback_numbers_ok(fb):
-            v_meas = line_speed_m_s(fb.wheel_speed_rad_s, R)
-            self._length.update(fb.encoder_ticks, fb.t_s)
-            ticks = self._length.ticks
-            key = (fb.seq, fb.t_s)
-            if key != self._feeder_key:
-                self._feeder_key = key
-                if cfg.stall.enabled and ticks is not None:
-                    was = self._stall.latched
-                    if (
-                        self._stall.update(
-                            fb.t_s, ticks, fb.pwm_applied, cfg.stall.pwm, cfg.stall.time_s
-                        )
-                        and not was
-                    ):
-                        self._switch(Mode.HOLD)
-        feeder_ok = feeder_fresh and problem is None
-        length = self._length.length_m
+        feeder_fresh = is_fresh(feeder_age, st.feeder_max_age_s)
+        v_meas = self._measure_feeder(fb) if fb is not None else 0.0
 
         flex = inputs.flex
         if flex is not None:
-            fkey = (flex.seq, flex.t_s)
-            if fkey != self._flex_key:
-                self._flex_key = fkey
-                reading = self._sensor.update(flex)
-                valid = bool(reading.valid)
-                self._gap_m = _finite_or_none(reading.gap_m) if valid else None
-                self._gap_in_range = bool(reading.in_range)
-                self._flex_reason = reading.reason if not valid else ""
-                signal = reading.signal_ohm
-                self._flex_signal = _finite_or_none(float(signal)) if signal is not None else None
-                if self._gap_m is not None:
-                    self._gap_rate.update(self._gap_m, flex.t_s, cfg.gains.gap_rate_tau_s)
+            self._measure_flex(flex)
         flex_age = sample_age_s(t, flex.t_s if flex is not None else None)
-        flex_fresh = is_fresh(flex_age, cfg.staleness.flex_max_age_s)
-        gap = self._gap_m if flex_fresh else None
+        flex_fresh = is_fresh(flex_age, st.flex_max_age_s)
 
         veh = inputs.vehicle
         vehicle_age = sample_age_s(t, veh.t_s if veh is not None else None)
-        vehicle_fresh = (
-            veh is not None
-            and veh.link_ok
-            and is_fresh(vehicle_age, cfg.staleness.vehicle_max_age_s)
+        fresh_veh = (
+            veh
+            if veh is not None and veh.link_ok and is_fresh(vehicle_age, st.vehicle_max_age_s)
+            else None
         )
-        rov_speed: float | None = None
-        rov_cmd: float | None = None
-        if veh is not None and vehicle_fresh:
-            rov_speed = _finite_or_none(veh.speed_m_s)
-            rov_cmd = _finite_or_none(veh.speed_command_m_s)
-            if rov_cmd is None:
-                rov_cmd = rov_speed
-        verdict = InputVerdict(
-            feeder_age, flex_age, vehicle_age, feeder_fresh, flex_fresh, vehicle_fresh, problem
-        )
-
-        # 2. operator commands ----------------------------------------------------
-        results = tuple(self._apply(c, t, verdict, gap is not None, ticks) for c in inputs.commands)
-
-        # 3. release completion, stretched V-system, auto-release ---------------
-        run = self._release
-        if (
-            self._mode == Mode.RELEASE
-            and run is not None
-            and ticks is not None
-            and run.done(ticks, v_meas, cfg.release.done_speed_m_s)
-        ):
-            self._finish_release(length)
-        # stretched = at the V's mechanical limit AND well above the mode's (unshaped) target
-        ref_target = self._reference_target_gap_m(self._mode, rov_speed, rov_cmd)
-        stretched = (
-            gap is not None
-            and gap >= cfg.release.stretched_gap_m
-            and gap >= ref_target + cfg.release.stretched_margin_m
-        )
-        if not stretched:
-            self._stretched_since_t_s = None
-        elif self._stretched_since_t_s is None:
-            self._stretched_since_t_s = t
-        stretched_long = (
-            self._stretched_since_t_s is not None
-            and t - self._stretched_since_t_s >= cfg.release.stretched_time_s
-        )
-        auto_refused = ""
-        if (
-            stretched_long
-            and cfg.release.auto_enabled
-            and self._mode in AUTO_RELEASE_MODES
-            and feeder_ok
-            and not self._stall.latched
-            and ticks is not None
-        ):
-            if length + cfg.release.length_m <= lim.max_length_m:
-                self._start_release(
-                    ticks, cfg.release.length_m, self._auto_release_speed_m_s(rov_speed), True
-                )
-                self._stretched_since_t_s = None
-                stretched_long = False
-            else:
-                auto_refused = " (auto-release impossible: it would exceed the maximum length)"
-
-        # 4. fail-safes, outer loop, inner loop --------------------------------------
-        mode = self._mode
-        target_gap = self._reference_target_gap_m(mode, rov_speed, rov_cmd)
-        if mode == Mode.GAP and self._gap_override_m is None and cfg.gap.target_tau_s > 0.0:
-            target_gap = self._shape_target(target_gap, gap, dt)
-
-        failsafe = (
-            self._stall.latched
-            or not feeder_ok
-            or (mode in GAP_MODES and gap is None)
-            or (mode in VEHICLE_MODES and rov_cmd is None)
-        )
-
-        vmax = lim.max_line_speed_m_s
-        if self._operator_max_speed_m_s is not None:
-            vmax = min(vmax, self._operator_max_speed_m_s)
-        lv = length_limit_verdict(
-            length,
-            lim.min_length_m,
-            lim.max_length_m,
-            lim.max_line_accel_m_s2,
-            cfg.gains.approach_kp_1_s,
-            mpt,
-        )
-        self._limit_override = False
-        step = lim.max_line_accel_m_s2 * dt
-
-        if failsafe:
-            command = self._hold_now()
-        elif mode in FREE_MODES:
-            self._zero_since_t_s = None
-            self._v_target = 0.0  # unpowered: no target speed
-            if lv.at_max or (lv.at_min and v_meas < 0.0):
-                command = self._hold_now()  # free-wheeling never passes the length limits
-            elif self._disabled or self._braked or self._loop.pwm == 0.0:
-                self._braked = False
-                self._disabled = True
-                self._loop.reset(0.0)
-                command = _FREE
-            else:
-                pwm = self._loop.slew_to_zero(dt)
-                if pwm == 0.0:
-                    self._disabled = True
-                    command = _FREE
-                else:
-                    command = FeederCommand(pwm=pwm, enable=True, brake=False)
-        else:
-            if mode in BRAKED_MODES:
-                v_req = 0.0
-            else:
-                v_req = self._outer(
-                    mode, t, length, gap, target_gap, rov_speed, rov_cmd, ticks, mpt
-                )
-            v_req = clamp(v_req, -vmax, vmax)
-            limit_stop = (v_req > 0.0 and lv.at_max) or (v_req < 0.0 and lv.at_min)
-            v_req = clamp(v_req, -lv.haulin_cap_m_s, lv.payout_cap_m_s)
-            if limit_stop:
-                command = self._hold_now()
-            elif self._braked and (mode in BRAKED_MODES or v_req == 0.0):
-                command = _HOLD
-            else:
-                if self._braked or self._disabled:
-                    # leave the brake / free-wheel: start from the measured speed, PWM 0
-                    self._braked = self._disabled = False
-                    self._v_target = clamp(v_meas, -vmax, vmax)
-                    self._loop.reset(0.0, self._v_target, v_meas)
-                v_t = rate_limit(v_req, self._v_target, step)
-                hi = min(vmax, lv.payout_cap_m_s)
-                lo = -min(vmax, lv.haulin_cap_m_s)
-                if v_t > hi or v_t < lo:
-                    self._limit_override = True
-                    v_t = clamp(v_t, lo, hi)
-                self._v_target = v_t
-                if mode in BRAKED_MODES and v_t == 0.0:
-                    if self._zero_since_t_s is None:
-                        self._zero_since_t_s = t
-                    if (
-                        abs(v_meas) <= lim.brake_speed_m_s
-                        or t - self._zero_since_t_s >= lim.brake_after_s
-                    ):
-                        command = self._hold_now()
-                    else:
-                        command = FeederCommand(self._loop.update(v_t, v_meas, dt), True, False)
-                else:
-                    self._zero_since_t_s = None
-                    command = FeederCommand(self._loop.update(v_t, v_meas, dt), True, False)
-
-        # 5. status -------------------------------------------------------------
-        alarms = self._alarms(
-            t,
-            mode,
-            verdict,
-            gap,
-            lv.at_max,
-            lv.at_min,
-            stretched_long,
-            auto_refused,
-            rov_speed,
-            target_gap,
-        )
-        run = self._release
-        status = ControllerStatus(
+        rov_speed = _finite_or_none(fresh_veh.speed_m_s) if fresh_veh is not None else None
+        rov_cmd = _finite_or_none(fresh_veh.speed_command_m_s) if fresh_veh is not None else None
+        length = self._feeder.length
+        return Measurements(
             t_s=t,
-            mode=self._mode,
-            previous_mode=(
-                run.return_mode
-                if run is not None and self._mode == Mode.RELEASE
-                else self._previous_mode
+            dt_s=dt,
+            verdict=InputVerdict(
+                feeder_age,
+                flex_age,
+                vehicle_age,
+                feeder_fresh,
+                flex_fresh,
+                fresh_veh is not None,
+                problem,
             ),
-            failsafe=failsafe,
-            gap_m=gap,
-            target_gap_m=target_gap,
-            length_m=length,
-            target_length_m=self._target_length_m if self._mode == Mode.LENGTH else None,
+            feeder_ok=feeder_fresh and problem is None,
             line_speed_m_s=v_meas,
-            target_line_speed_m_s=self._v_target,
-            pwm_command=command.pwm,
-            rov_speed_m_s=rov_speed,
-            rov_speed_source=(
-                veh.speed_source if veh is not None and vehicle_fresh else SpeedSource.NONE
-            ),
-            depth_m=_finite_or_none(veh.depth_m) if veh is not None and vehicle_fresh else None,
+            ticks=length.ticks,
+            length_m=length.length_m,
+            motor_current_a=fb.motor_current_a if fb is not None else None,
+            gap_m=self._flex.gap_m if flex_fresh else None,
             flex_counts=flex.counts if flex is not None and flex_fresh else None,
-            flex_signal=self._flex_signal if flex_fresh else None,
-            release_remaining_m=(
-                run.remaining_m(ticks, mpt) if run is not None and ticks is not None else None
-            ),
-            ages=InputAges(flex_s=flex_age, feeder_s=feeder_age, vehicle_s=vehicle_age),
-            alarms=alarms,
+            flex_signal=self._flex.signal if flex_fresh else None,
+            rov_speed_m_s=rov_speed,
+            rov_command_m_s=rov_cmd if rov_cmd is not None else rov_speed,
+            rov_speed_source=fresh_veh.speed_source if fresh_veh is not None else SpeedSource.NONE,
+            depth_m=_finite_or_none(fresh_veh.depth_m) if fresh_veh is not None else None,
         )
-        healthy = not failsafe and all(a.severity != Severity.CRITICAL for a in alarms)
-        tension: float | None = None
-        tc = cfg.tension
-        if (
-            tc.enabled
-            and fb is not None
-            and feeder_ok
-            and command.enable
-            and not command.brake
-            and math.isfinite(fb.motor_current_a)
-        ):
-            tension = tension_estimate_n(
-                fb.motor_current_a,
-                v_meas,
-                R,
-                tc.torque_constant_n_m_a,
-                tc.no_load_current_a,
-                tc.friction_n,
-            )
-        tether = TetherStatus(
-            t_s=t,
-            length_m=length,
-            line_speed_m_s=v_meas,
-            gap_m=gap,
-            tension_estimate_n=tension,
-            healthy=healthy,
-            mode=self._mode.value,
-        )
-        out = TickOutput(command, status, results, tether)
-        self._last_output = out
-        return out
 
-    # ------------------------------------------------------------------ internals
-    def _shape_target(self, model_target_m: float, gap: float | None, dt: float) -> float:
-        """Gap mode: the model's target through a first-order low-pass (tau = target_tau_s),
-        started from the measured gap on entering the mode (no step in the gap error)."""
-        gc = self._cfg.gap
-        if self._target_filt_m is None:
-            start = gap if gap is not None else model_target_m
-            self._target_filt_m = clamp(start, gc.min_target_gap_m, gc.max_target_gap_m)
-        else:
-            alpha = 1.0 - math.exp(-dt / gc.target_tau_s)
-            self._target_filt_m += alpha * (model_target_m - self._target_filt_m)
-        return self._target_filt_m
+    def _measure_feeder(self, fb: FeederFeedback) -> float:
+        """Length and stall detector from a usable sample; returns the measured line speed
+        (0 from an unusable one). A newly latched stall switches to hold."""
+        cfg = self._cfg
+        if not feedback_numbers_ok(fb):
+            return 0.0
+        fs = self._feeder
+        fs.length.update(fb.encoder_ticks, fb.t_s)
+        ticks = fs.length.ticks
+        key = (fb.seq, fb.t_s)
+        if key != fs.key:
+            fs.key = key
+            sc = cfg.stall
+            if sc.enabled and ticks is not None:
+                was = fs.stall.latched
+                if fs.stall.update(fb.t_s, ticks, fb.pwm_applied, sc.pwm, sc.time_s) and not was:
+                    self._switch(Mode.HOLD)
+        return line_speed_m_s(fb.wheel_speed_rad_s, cfg.feeder.wheel_radius_m)
 
-    def _reference_target_gap_m(
-        self, mode: Mode, rov_speed: float | None, rov_cmd: float | None
-    ) -> float:
-        """The mode's target gap before reference shaping: the operator override (gap mode),
-        the fixed PD target (gap_pd), else the steady-state model at the ROV speed (the speed
-        command for hybrid), bounded; the fallback without a speed."""
-        gc = self._cfg.gap
-        if self._gap_override_m is not None and mode == Mode.GAP:
-            return self._gap_override_m
-        if mode == Mode.GAP_PD:
-            return gc.gap_pd_target_m
-        speed = rov_cmd if mode == Mode.HYBRID else rov_speed
-        target, _ = model_target_gap_m(
-            self._model, speed, gc.fallback_gap_m, gc.min_target_gap_m, gc.max_target_gap_m
-        )
-        return target
-
-    def _auto_release_speed_m_s(self, rov_speed: float | None) -> float:
-        """Auto-release speed: never slower than the line speed already targeted or than the
-        ROV (plus a margin), else the release would not relieve a stretched V-system; at least
-        ``release.speed_m_s``; bounded by the configured and operator line-speed limits."""
-        rc = self._cfg.release
-        speed = max(rc.speed_m_s, abs(self._v_target) + rc.auto_speed_margin_m_s)
-        if rov_speed is not None:
-            speed = max(speed, abs(rov_speed) + rc.auto_speed_margin_m_s)
-        top = self._cfg.limits.max_line_speed_m_s
-        if self._operator_max_speed_m_s is not None:
-            top = min(top, self._operator_max_speed_m_s)
-        return min(speed, top)
-
-    def _hold_now(self) -> FeederCommand:
-        """Brake now, PWM 0; the speed loop restarts from rest when the brake is released."""
-        self._braked = True
-        self._disabled = False
-        self._zero_since_t_s = None
-        self._v_target = 0.0
-        self._loop.reset(0.0)
-        return _HOLD
-
-    def _outer(
-        self,
-        mode: Mode,
-        t: float,
-        length: float,
-        gap: float | None,
-        target_gap: float | None,
-        rov_speed: float | None,
-        rov_cmd: float | None,
-        ticks: int | None,
-        mpt: float,
-    ) -> float:
-        g = self._cfg.gains
-        if mode == Mode.GAP and gap is not None and target_gap is not None:
-            gc = self._cfg.gap
-            still = rov_speed is not None and abs(rov_speed) < gc.still_speed_m_s
-            return gap_speed_m_s(
-                gap,
-                target_gap,
-                g.gap_kp_1_s,
-                g.gap_feedforward,
-                rov_speed,
-                gc.still_payout_deadband_m if still else 0.0,
-            )
-        if mode == Mode.LENGTH:
-            target = self._target_length_m if self._target_length_m is not None else length
-            return length_speed_m_s(length, target, g.length_kp_1_s)
-        if mode == Mode.RELEASE and self._release is not None and ticks is not None:
-            return self._release.request_m_s(
-                ticks, mpt, self._cfg.limits.max_line_accel_m_s2, g.approach_kp_1_s
-            )
-        if mode == Mode.ROV_SPEED and rov_cmd is not None:
-            return rov_speed_speed_m_s(rov_cmd, g.rov_speed_gain)
-        if mode == Mode.GAP_PD and gap is not None and target_gap is not None:
-            return gap_pd_speed_m_s(
-                gap, target_gap, self._gap_rate.rate_m_s, g.gap_pd_kp_1_s, g.gap_pd_kd
-            )
-        if mode == Mode.HYBRID and gap is not None and target_gap is not None:
-            gc = self._cfg.gap
-            active = self._hybrid.p_active(
-                gap, target_gap, t, gc.hybrid_taut_margin_m, gc.hybrid_slack_time_s
-            )
-            return hybrid_speed_m_s(
-                gap,
-                target_gap,
-                self._gap_rate.rate_m_s,
-                rov_cmd if rov_cmd is not None else 0.0,
-                active,
-                g.hybrid_gap_kp_1_s,
-                g.hybrid_gap_kd,
-                g.hybrid_speed_kp,
-            )
-        return 0.0
-
-    def _switch(self, mode: Mode) -> None:
-        """Change mode; the inner loop keeps its state (bumpless), the outer loops restart."""
-        if mode == self._mode:
+    def _measure_flex(self, flex: FlexSample) -> None:
+        """The flex chain on a new sample (seq, t_s); the last reading is kept otherwise."""
+        fl = self._flex
+        key = (flex.seq, flex.t_s)
+        if key == fl.key:
             return
-        if self._mode != Mode.RELEASE:
-            self._previous_mode = self._mode
-        self._mode = mode
-        if mode != Mode.RELEASE:
-            self._release = None
-        self._gap_rate.reset()
-        self._hybrid.reset()
-        self._target_filt_m = None
-        self._zero_since_t_s = None
+        fl.key = key
+        reading = self._sensor.update(flex)
+        valid = bool(reading.valid)
+        fl.gap_m = _finite_or_none(reading.gap_m) if valid else None
+        fl.in_range = bool(reading.in_range)
+        fl.reason = reading.reason if not valid else ""
+        signal = reading.signal_ohm
+        fl.signal = _finite_or_none(float(signal)) if signal is not None else None
+        if fl.gap_m is not None:
+            fl.rate.update(fl.gap_m, flex.t_s, self._cfg.gains.gap_rate_tau_s)
 
-    def _start_release(self, ticks: int, length_m: float, speed_m_s: float, auto: bool) -> None:
-        return_mode = self._mode
-        self._switch(Mode.RELEASE)
-        self._previous_mode = return_mode
-        self._release = ReleaseRun(
-            ticks, length_m, speed_m_s, self._length.metres_per_tick, return_mode, auto
-        )
-
-    def _finish_release(self, length_m: float) -> None:
-        run = self._release
-        if run is None:
-            return
-        back = run.return_mode
-        self._release = None
-        self._mode = back
-        self._previous_mode = Mode.RELEASE
-        self._gap_rate.reset()
-        self._hybrid.reset()
-        self._target_filt_m = None
-        if back == Mode.LENGTH:
-            self._target_length_m = length_m  # keep the released cable
-
-    def _apply(
-        self, cmd: OperatorCommand, t: float, v: InputVerdict, gap_known: bool, ticks: int | None
-    ) -> CommandResult:
+    # ------------------------------------------------------------------ 2. apply commands
+    def _apply(self, cmd: OperatorCommand, m: Measurements) -> CommandResult:
         cfg = self._cfg
         st = cfg.staleness
+        t = m.t_s
         if isinstance(cmd, Stop):
             self._switch(Mode.HOLD)
             return CommandResult(cmd, True, "", t)
@@ -706,32 +485,35 @@ class FeederController:
                 return CommandResult(cmd, False, f"unknown mode {cmd.mode!r}.", t)
             if mode == Mode.RELEASE:
                 return self._release_command(
-                    cmd, cfg.release.length_m, cfg.release.speed_m_s, t, v, ticks, clear_stall=True
+                    cmd, cfg.release.length_m, cfg.release.speed_m_s, m, clear_stall=True
                 )
             reason = refusal_reason(
-                mode, v, gap_known, st.feeder_max_age_s, st.flex_max_age_s, st.vehicle_max_age_s
+                mode,
+                m.verdict,
+                m.gap_m is not None,
+                st.feeder_max_age_s,
+                st.flex_max_age_s,
+                st.vehicle_max_age_s,
             )
             if reason:
                 return CommandResult(cmd, False, reason, t)
             target_length: float | None = None
             if mode == Mode.LENGTH:
-                target_length = self._length.length_m
+                target_length = self._feeder.length.length_m
                 if cmd.target_length_m is not None:
                     bad = self._length_target_problem(cmd.target_length_m)
                     if bad:
                         return CommandResult(cmd, False, bad, t)
                     target_length = float(cmd.target_length_m)
-            self._stall.clear()
+            self._feeder.stall.clear()
             self._switch(mode)
             if mode == Mode.LENGTH:
-                self._target_length_m = target_length
+                self._targets.length_m = target_length
             return CommandResult(cmd, True, "", t)
         if isinstance(cmd, SetTargets):
             return self._set_targets(cmd, t)
         if isinstance(cmd, Release):
-            return self._release_command(
-                cmd, cmd.length_m, cmd.speed_m_s, t, v, ticks, clear_stall=False
-            )
+            return self._release_command(cmd, cmd.length_m, cmd.speed_m_s, m, clear_stall=False)
         return CommandResult(cmd, False, f"unknown command {type(cmd).__name__}.", t)
 
     def _length_target_problem(self, target: float) -> str:
@@ -794,14 +576,15 @@ class FeederController:
                     f"feeder's configured limit {top:.2f} m/s.",
                     t,
                 )
+        tg = self._targets
         if cmd.gap_override_m is not None:
-            self._gap_override_m = float(cmd.gap_override_m)
+            tg.gap_override_m = float(cmd.gap_override_m)
         if cmd.clear_gap_override:
-            self._gap_override_m = None
+            tg.gap_override_m = None
         if cmd.target_length_m is not None:
-            self._target_length_m = float(cmd.target_length_m)
+            tg.length_m = float(cmd.target_length_m)
         if cmd.max_line_speed_m_s is not None:
-            self._operator_max_speed_m_s = float(cmd.max_line_speed_m_s)
+            tg.max_line_speed_m_s = float(cmd.max_line_speed_m_s)
         return CommandResult(cmd, True, "", t)
 
     def _release_command(
@@ -809,14 +592,14 @@ class FeederController:
         cmd: OperatorCommand,
         length_m: float,
         speed_m_s: float,
-        t: float,
-        v: InputVerdict,
-        ticks: int | None,
+        m: Measurements,
         clear_stall: bool,
     ) -> CommandResult:
         cfg = self._cfg
         lim = cfg.limits
         st = cfg.staleness
+        t, ticks = m.t_s, m.ticks
+        fs = self._feeder
         if not isinstance(length_m, int | float) or not math.isfinite(length_m) or length_m <= 0.0:
             return CommandResult(
                 cmd,
@@ -835,23 +618,24 @@ class FeederController:
                 f"release speed must be a positive number of m/s (got {speed_m_s!r}).",
                 t,
             )
-        if self._mode == Mode.RELEASE and self._release is not None:
+        run = self._release.run
+        if self._mode == Mode.RELEASE and run is not None:
             rem = (
-                self._release.remaining_m(ticks, self._length.metres_per_tick)
+                run.remaining_m(ticks, fs.length.metres_per_tick)
                 if ticks is not None
-                else self._release.length_m
+                else run.length_m
             )
             return CommandResult(
                 cmd, False, f"a release is already in progress ({rem:.2f} m remaining).", t
             )
         reason = refusal_reason(
             Mode.RELEASE,
-            v,
+            m.verdict,
             True,
             st.feeder_max_age_s,
             st.flex_max_age_s,
             st.vehicle_max_age_s,
-            stall_latched=self._stall.latched and not clear_stall,
+            stall_latched=fs.stall.latched and not clear_stall,
         )
         if reason:
             return CommandResult(cmd, False, reason, t)
@@ -862,7 +646,7 @@ class FeederController:
                 "release needs the encoder count, and no feeder sample has been received.",
                 t,
             )
-        length = self._length.length_m
+        length = fs.length.length_m
         if length + length_m > lim.max_length_m:
             return CommandResult(
                 cmd,
@@ -873,28 +657,385 @@ class FeederController:
                 t,
             )
         if clear_stall:
-            self._stall.clear()
+            fs.stall.clear()
         speed = min(float(speed_m_s), cfg.release.max_speed_m_s)
-        if self._operator_max_speed_m_s is not None:
-            speed = min(speed, self._operator_max_speed_m_s)
+        operator_max = self._targets.max_line_speed_m_s
+        if operator_max is not None:
+            speed = min(speed, operator_max)
         self._start_release(ticks, float(length_m), speed, False)
         return CommandResult(cmd, True, "", t)
 
-    def _alarms(
+    # ------------------------------------------------------------------ 3. supervise release
+    def _supervise_release(self, m: Measurements) -> ReleaseWatch:
+        """End a release that reached its count; start an auto-release when the V-system has
+        been stretched long enough (gap and length modes, Section 4.2)."""
+        cfg = self._cfg
+        rc = cfg.release
+        rs = self._release
+        ticks, gap = m.ticks, m.gap_m
+        if (
+            self._mode == Mode.RELEASE
+            and rs.run is not None
+            and ticks is not None
+            and rs.run.done(ticks, m.line_speed_m_s, rc.done_speed_m_s)
+        ):
+            self._finish_release(m.length_m)
+        # stretched = at the V's mechanical limit AND well above the mode's (unshaped) target
+        mode = self._mode
+        ref_target = self._reference_target_gap_m(mode, m)
+        stretched = (
+            gap is not None
+            and gap >= rc.stretched_gap_m
+            and gap >= ref_target + rc.stretched_margin_m
+        )
+        if not stretched:
+            rs.stretched_since_t_s = None
+        elif rs.stretched_since_t_s is None:
+            rs.stretched_since_t_s = m.t_s
+        stretched_long = (
+            rs.stretched_since_t_s is not None
+            and m.t_s - rs.stretched_since_t_s >= rc.stretched_time_s
+        )
+        if not (
+            stretched_long
+            and rc.auto_enabled
+            and mode in AUTO_RELEASE_MODES
+            and m.feeder_ok
+            and not self._feeder.stall.latched
+            and ticks is not None
+        ):
+            return ReleaseWatch(stretched_long, "", mode, ref_target)
+        if m.length_m + rc.length_m > cfg.limits.max_length_m:
+            why = " (auto-release impossible: it would exceed the maximum length)"
+            return ReleaseWatch(True, why, mode, ref_target)
+        self._start_release(ticks, rc.length_m, self._auto_release_speed_m_s(m), True)
+        rs.stretched_since_t_s = None
+        return ReleaseWatch(False, "", mode, ref_target)
+
+    # ------------------------------------------------------------------ 4. target
+    def _target(self, m: Measurements, watch: ReleaseWatch) -> Targets:
+        """The mode's target gap (shaped in gap mode), the fail-safe verdict, the outer loop's
+        request and the limits it will be bounded by."""
+        cfg = self._cfg
+        lim = cfg.limits
+        mode = self._mode
+        gap = m.gap_m
+        # the model is a function of the speed alone: reuse phase 3's target unless a release
+        # started or ended there (the model costs a table interpolation)
+        target_gap = (
+            watch.reference_gap_m if watch.mode == mode else self._reference_target_gap_m(mode, m)
+        )
+        if mode == Mode.GAP and self._targets.gap_override_m is None and cfg.gap.target_tau_s > 0:
+            target_gap = self._shape_target(target_gap, gap, m.dt_s)
+        failsafe = (
+            self._feeder.stall.latched
+            or not m.feeder_ok
+            or (mode in GAP_MODES and gap is None)
+            or (mode in VEHICLE_MODES and m.rov_command_m_s is None)
+        )
+        vmax = lim.max_line_speed_m_s
+        operator_max = self._targets.max_line_speed_m_s
+        if operator_max is not None:
+            vmax = min(vmax, operator_max)
+        limits = length_limit_verdict(
+            m.length_m,
+            lim.min_length_m,
+            lim.max_length_m,
+            lim.max_line_accel_m_s2,
+            cfg.gains.approach_kp_1_s,
+            self._feeder.length.metres_per_tick,
+        )
+        # the outer loops run only when they drive the motor (the hybrid gate keeps time)
+        powered = not failsafe and mode not in FREE_MODES and mode not in BRAKED_MODES
+        request = self._outer(mode, m, target_gap) if powered else 0.0
+        return Targets(mode, target_gap, failsafe, request, vmax, limits)
+
+    def _shape_target(self, model_target_m: float, gap: float | None, dt: float) -> float:
+        """Gap mode: the model's target through a first-order low-pass (tau = target_tau_s),
+        started from the measured gap on entering the mode (no step in the gap error)."""
+        gc = self._cfg.gap
+        tg = self._targets
+        if tg.shaped_gap_m is None:
+            start = gap if gap is not None else model_target_m
+            tg.shaped_gap_m = clamp(start, gc.min_target_gap_m, gc.max_target_gap_m)
+        else:
+            alpha = 1.0 - math.exp(-dt / gc.target_tau_s)
+            tg.shaped_gap_m += alpha * (model_target_m - tg.shaped_gap_m)
+        return tg.shaped_gap_m
+
+    def _reference_target_gap_m(self, mode: Mode, m: Measurements) -> float:
+        """The mode's target gap before reference shaping: the operator override (gap mode),
+        the fixed PD target (gap_pd), else the steady-state model at the ROV speed (the speed
+        command for hybrid), bounded; the fallback without a speed."""
+        gc = self._cfg.gap
+        override = self._targets.gap_override_m
+        if override is not None and mode == Mode.GAP:
+            return override
+        if mode == Mode.GAP_PD:
+            return gc.gap_pd_target_m
+        speed = m.rov_command_m_s if mode == Mode.HYBRID else m.rov_speed_m_s
+        target, _ = model_target_gap_m(
+            self._model, speed, gc.fallback_gap_m, gc.min_target_gap_m, gc.max_target_gap_m
+        )
+        return target
+
+    def _auto_release_speed_m_s(self, m: Measurements) -> float:
+        """Auto-release speed: never slower than the line speed already targeted or than the
+        ROV (plus a margin), else the release would not relieve a stretched V-system; at least
+        ``release.speed_m_s``; bounded by the configured and operator line-speed limits."""
+        rc = self._cfg.release
+        tg = self._targets
+        speed = max(rc.speed_m_s, abs(tg.line_speed_m_s) + rc.auto_speed_margin_m_s)
+        if m.rov_speed_m_s is not None:
+            speed = max(speed, abs(m.rov_speed_m_s) + rc.auto_speed_margin_m_s)
+        top = self._cfg.limits.max_line_speed_m_s
+        if tg.max_line_speed_m_s is not None:
+            top = min(top, tg.max_line_speed_m_s)
+        return min(speed, top)
+
+    def _outer(self, mode: Mode, m: Measurements, target_gap: float) -> float:
+        """The mode's outer loop (controller.modes): the requested line speed."""
+        g = self._cfg.gains
+        gap = m.gap_m
+        rov_speed, rov_cmd = m.rov_speed_m_s, m.rov_command_m_s
+        if mode == Mode.GAP and gap is not None:
+            gc = self._cfg.gap
+            still = rov_speed is not None and abs(rov_speed) < gc.still_speed_m_s
+            return gap_speed_m_s(
+                gap,
+                target_gap,
+                g.gap_kp_1_s,
+                g.gap_feedforward,
+                rov_speed,
+                gc.still_payout_deadband_m if still else 0.0,
+            )
+        if mode == Mode.LENGTH:
+            target = self._targets.length_m
+            return length_speed_m_s(
+                m.length_m, target if target is not None else m.length_m, g.length_kp_1_s
+            )
+        run = self._release.run
+        if mode == Mode.RELEASE and run is not None and m.ticks is not None:
+            return run.request_m_s(
+                m.ticks,
+                self._feeder.length.metres_per_tick,
+                self._cfg.limits.max_line_accel_m_s2,
+                g.approach_kp_1_s,
+            )
+        if mode == Mode.ROV_SPEED and rov_cmd is not None:
+            return rov_speed_speed_m_s(rov_cmd, g.rov_speed_gain)
+        if mode == Mode.GAP_PD and gap is not None:
+            rate = self._flex.rate.rate_m_s
+            return gap_pd_speed_m_s(gap, target_gap, rate, g.gap_pd_kp_1_s, g.gap_pd_kd)
+        if mode == Mode.HYBRID and gap is not None:
+            gc = self._cfg.gap
+            active = self._targets.hybrid.p_active(
+                gap, target_gap, m.t_s, gc.hybrid_taut_margin_m, gc.hybrid_slack_time_s
+            )
+            return hybrid_speed_m_s(
+                gap,
+                target_gap,
+                self._flex.rate.rate_m_s,
+                rov_cmd if rov_cmd is not None else 0.0,
+                active,
+                g.hybrid_gap_kp_1_s,
+                g.hybrid_gap_kd,
+                g.hybrid_speed_kp,
+            )
+        return 0.0
+
+    # ------------------------------------------------------------------ 5. drive
+    def _drive(self, m: Measurements, tg: Targets) -> FeederCommand:
+        """The feeder command: hold on a fail-safe, free-wheel, else the inner loop."""
+        self._limit_override = False
+        if tg.failsafe:
+            return self._hold_now()
+        if tg.mode in FREE_MODES:
+            return self._drive_free(m, tg.limits)
+        return self._drive_powered(m, tg)
+
+    def _drive_free(self, m: Measurements, lv: LengthLimitVerdict) -> FeederCommand:
+        """Unpowered (passive_taut): ramp the PWM to 0, then disable the driver; brake at the
+        length limits (free-wheeling never passes them)."""
+        b = self._brake
+        b.zero_since_t_s = None
+        self._targets.line_speed_m_s = 0.0  # unpowered: no target speed
+        if lv.at_max or (lv.at_min and m.line_speed_m_s < 0.0):
+            return self._hold_now()
+        if b.free_wheeling or b.braked or self._loop.pwm == 0.0:
+            b.braked = False
+            b.free_wheeling = True
+            self._loop.reset(0.0)
+            return _FREE
+        pwm = self._loop.slew_to_zero(m.dt_s)
+        if pwm == 0.0:
+            b.free_wheeling = True
+            return _FREE
+        return FeederCommand(pwm=pwm, enable=True, brake=False)
+
+    def _drive_powered(self, m: Measurements, tg: Targets) -> FeederCommand:
+        """Bound the request (speed, length caps), limit its acceleration, track it with the
+        PI speed loop; braked modes brake once slow (or after brake_after_s at zero)."""
+        lim = self._cfg.limits
+        lv = tg.limits
+        b = self._brake
+        ts = self._targets
+        vmax = tg.max_speed_m_s
+        braked_mode = tg.mode in BRAKED_MODES
+        v_req = clamp(tg.request_m_s, -vmax, vmax)
+        limit_stop = (v_req > 0.0 and lv.at_max) or (v_req < 0.0 and lv.at_min)
+        v_req = clamp(v_req, -lv.haulin_cap_m_s, lv.payout_cap_m_s)
+        if limit_stop:
+            return self._hold_now()
+        if b.braked and (braked_mode or v_req == 0.0):
+            return _HOLD
+        v_meas = m.line_speed_m_s
+        if b.braked or b.free_wheeling:
+            # leave the brake / free-wheel: start from the measured speed, PWM 0
+            b.braked = b.free_wheeling = False
+            ts.line_speed_m_s = clamp(v_meas, -vmax, vmax)
+            self._loop.reset(0.0, ts.line_speed_m_s, v_meas)
+        v_t = rate_limit(v_req, ts.line_speed_m_s, lim.max_line_accel_m_s2 * m.dt_s)
+        hi = min(vmax, lv.payout_cap_m_s)
+        lo = -min(vmax, lv.haulin_cap_m_s)
+        if v_t > hi or v_t < lo:
+            self._limit_override = True
+            v_t = clamp(v_t, lo, hi)
+        ts.line_speed_m_s = v_t
+        if braked_mode and v_t == 0.0:
+            if b.zero_since_t_s is None:
+                b.zero_since_t_s = m.t_s
+            if abs(v_meas) <= lim.brake_speed_m_s or m.t_s - b.zero_since_t_s >= lim.brake_after_s:
+                return self._hold_now()
+        else:
+            b.zero_since_t_s = None
+        return FeederCommand(self._loop.update(v_t, v_meas, m.dt_s), True, False)
+
+    def _hold_now(self) -> FeederCommand:
+        """Brake now, PWM 0; the speed loop restarts from rest when the brake is released."""
+        b = self._brake
+        b.braked = True
+        b.free_wheeling = False
+        b.zero_since_t_s = None
+        self._targets.line_speed_m_s = 0.0
+        self._loop.reset(0.0)
+        return _HOLD
+
+    # ------------------------------------------------------------------ 6. report
+    def _report(
         self,
-        t: float,
-        mode: Mode,
-        v: InputVerdict,
-        gap: float | None,
-        at_max: bool,
-        at_min: bool,
-        stretched_long: bool,
-        auto_refused: str,
-        rov_speed: float | None,
-        target_gap: float | None,
-    ) -> tuple[Alarm, ...]:
+        m: Measurements,
+        tg: Targets,
+        watch: ReleaseWatch,
+        command: FeederCommand,
+        results: tuple[CommandResult, ...],
+    ) -> TickOutput:
+        """Status, alarms and the TetherStatus for the vehicle link."""
+        cfg = self._cfg
+        v = m.verdict
+        alarms = self._alarms(m, tg, watch)
+        run = self._release.run
+        releasing = run is not None and self._mode == Mode.RELEASE
+        status = ControllerStatus(
+            t_s=m.t_s,
+            mode=self._mode,
+            previous_mode=run.return_mode if run is not None and releasing else self._previous_mode,
+            failsafe=tg.failsafe,
+            gap_m=m.gap_m,
+            target_gap_m=tg.gap_m,
+            length_m=m.length_m,
+            target_length_m=self._targets.length_m if self._mode == Mode.LENGTH else None,
+            line_speed_m_s=m.line_speed_m_s,
+            target_line_speed_m_s=self._targets.line_speed_m_s,
+            pwm_command=command.pwm,
+            rov_speed_m_s=m.rov_speed_m_s,
+            rov_speed_source=m.rov_speed_source,
+            depth_m=m.depth_m,
+            flex_counts=m.flex_counts,
+            flex_signal=m.flex_signal,
+            release_remaining_m=(
+                run.remaining_m(m.ticks, self._feeder.length.metres_per_tick)
+                if run is not None and m.ticks is not None
+                else None
+            ),
+            ages=InputAges(flex_s=v.flex_age_s, feeder_s=v.feeder_age_s, vehicle_s=v.vehicle_age_s),
+            alarms=alarms,
+        )
+        healthy = not tg.failsafe and all(a.severity != Severity.CRITICAL for a in alarms)
+        tension: float | None = None
+        tc = cfg.tension
+        current = m.motor_current_a
+        if (
+            tc.enabled
+            and current is not None
+            and m.feeder_ok
+            and command.enable
+            and not command.brake
+            and math.isfinite(current)
+        ):
+            tension = tension_estimate_n(
+                current,
+                m.line_speed_m_s,
+                cfg.feeder.wheel_radius_m,
+                tc.torque_constant_n_m_a,
+                tc.no_load_current_a,
+                tc.friction_n,
+            )
+        tether = TetherStatus(
+            t_s=m.t_s,
+            length_m=m.length_m,
+            line_speed_m_s=m.line_speed_m_s,
+            gap_m=m.gap_m,
+            tension_estimate_n=tension,
+            healthy=healthy,
+            mode=self._mode.value,
+        )
+        return TickOutput(command, status, results, tether)
+
+    # ------------------------------------------------------------------ mode changes
+    def _switch(self, mode: Mode) -> None:
+        """Change mode; the inner loop keeps its state (bumpless), the outer loops restart."""
+        if mode == self._mode:
+            return
+        if self._mode != Mode.RELEASE:
+            self._previous_mode = self._mode
+        self._mode = mode
+        if mode != Mode.RELEASE:
+            self._release.run = None
+        self._flex.rate.reset()
+        self._targets.hybrid.reset()
+        self._targets.shaped_gap_m = None
+        self._brake.zero_since_t_s = None
+
+    def _start_release(self, ticks: int, length_m: float, speed_m_s: float, auto: bool) -> None:
+        return_mode = self._mode
+        self._switch(Mode.RELEASE)
+        self._previous_mode = return_mode
+        self._release.run = ReleaseRun(
+            ticks, length_m, speed_m_s, self._feeder.length.metres_per_tick, return_mode, auto
+        )
+
+    def _finish_release(self, length_m: float) -> None:
+        run = self._release.run
+        if run is None:
+            return
+        back = run.return_mode
+        self._release.run = None
+        self._mode = back
+        self._previous_mode = Mode.RELEASE
+        self._flex.rate.reset()
+        self._targets.hybrid.reset()
+        self._targets.shaped_gap_m = None
+        if back == Mode.LENGTH:
+            self._targets.length_m = length_m  # keep the released cable
+
+    def _alarms(self, m: Measurements, tg: Targets, watch: ReleaseWatch) -> tuple[Alarm, ...]:
+        """The active alarms, each with the time it became active (kept while it lasts)."""
         cfg = self._cfg
         st = cfg.staleness
+        v = m.verdict
+        mode = tg.mode
+        gap = m.gap_m
         active: list[tuple[AlarmCode, Severity, str]] = []
         if not v.feeder_fresh:
             why = describe_age("feeder", v.feeder_age_s, st.feeder_max_age_s)
@@ -903,7 +1044,7 @@ class FeederController:
             active.append(
                 (AlarmCode.FEEDER_FAULT, Severity.CRITICAL, f"Feeder held: {v.feeder_problem}.")
             )
-        if self._stall.latched:
+        if self._feeder.stall.latched:
             active.append(
                 (
                     AlarmCode.ENCODER_STALL,
@@ -929,10 +1070,10 @@ class FeederController:
                         AlarmCode.GAP_OUT_OF_RANGE,
                         Severity.CRITICAL,
                         f"Feeder held ({mode.value} mode needs the gap): the flex reading is "
-                        f"invalid ({self._flex_reason or 'no gap'}).",
+                        f"invalid ({self._flex.reason or 'no gap'}).",
                     )
                 )
-        if v.flex_fresh and gap is not None and not self._gap_in_range:
+        if v.flex_fresh and gap is not None and not self._flex.in_range:
             active.append(
                 (
                     AlarmCode.GAP_OUT_OF_RANGE,
@@ -952,8 +1093,8 @@ class FeederController:
             )
         elif (
             mode in VEHICLE_FALLBACK_MODES
-            and rov_speed is None
-            and not (mode == Mode.GAP and self._gap_override_m is not None)
+            and m.rov_speed_m_s is None
+            and not (mode == Mode.GAP and self._targets.gap_override_m is not None)
         ):
             why = (
                 describe_age("vehicle telemetry", v.vehicle_age_s, st.vehicle_max_age_s)
@@ -967,7 +1108,7 @@ class FeederController:
                     f"Gap target falls back to {cfg.gap.fallback_gap_m:.2f} m: {why}.",
                 )
             )
-        if at_max:
+        if tg.limits.at_max:
             active.append(
                 (
                     AlarmCode.LENGTH_MAX,
@@ -976,7 +1117,7 @@ class FeederController:
                     f"no further payout.",
                 )
             )
-        if at_min:
+        if tg.limits.at_min:
             active.append(
                 (
                     AlarmCode.LENGTH_MIN,
@@ -985,13 +1126,13 @@ class FeederController:
                     f"no further haul-in.",
                 )
             )
-        if stretched_long:
+        if watch.stretched_long:
             active.append(
                 (
                     AlarmCode.STRETCHED,
                     Severity.WARNING,
                     f"V-system stretched (gap >= {cfg.release.stretched_gap_m:.2f} m) for "
-                    f"{cfg.release.stretched_time_s:.0f} s or more{auto_refused}.",
+                    f"{cfg.release.stretched_time_s:.0f} s or more{watch.auto_refused}.",
                 )
             )
         codes = {code for code, _, _ in active}
@@ -1000,6 +1141,6 @@ class FeederController:
                 del self._alarm_since[code]
         out = []
         for code, sev, msg in active:
-            since = self._alarm_since.setdefault(code, t)
+            since = self._alarm_since.setdefault(code, m.t_s)
             out.append(Alarm(code, sev, msg, since))
         return tuple(out)
