@@ -33,6 +33,7 @@ class AlarmCode(enum.StrEnum):
     FEEDER_STALE = "feeder_stale"
     VEHICLE_STALE = "vehicle_stale"
     FEEDER_FAULT = "feeder_fault"  # board-reported fault bits
+    FEEDER_IMPLAUSIBLE = "feeder_implausible"  # numbers no motor or board can produce
     ENCODER_STALL = "encoder_stall"  # PWM applied but no ticks
     LENGTH_MIN = "length_min"
     LENGTH_MAX = "length_max"

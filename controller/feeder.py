@@ -72,6 +72,11 @@ class LengthCounter:
         return self._ticks
 
     @property
+    def t_s(self) -> float | None:
+        """Time stamp of the sample that gave :attr:`ticks`."""
+        return self._t_s
+
+    @property
     def length_m(self) -> float:
         if self._ticks is None or self._ticks0 is None:
             return self._length0_m
@@ -91,6 +96,15 @@ class LengthCounter:
                 self.rebases += 1
         self._ticks = ticks
         self._t_s = t_s
+
+    def restart(self, ticks: int, t_s: float) -> None:
+        """Count from this sample on, keeping the current length (after a count no motor
+        could have reached from the previous one)."""
+        self._length0_m = self.length_m
+        self._ticks0 = ticks
+        self._ticks = ticks
+        self._t_s = t_s
+        self.rebases += 1
 
     def rebase(self, feeder: FeederParams) -> None:
         """New wheel radius / tick count: keep the current length, count from here."""

@@ -173,6 +173,11 @@ class ReleaseRun:
         self.return_mode = return_mode
         self.auto = auto
 
+    def shift(self, offset_ticks: int) -> None:
+        """The encoder count was re-based by ``offset_ticks``: the same remaining length."""
+        self.start_ticks += offset_ticks
+        self.target_ticks += offset_ticks
+
     def remaining_m(self, ticks: int, metres_per_tick: float) -> float:
         return (self.target_ticks - ticks) * metres_per_tick
 

@@ -1,4 +1,5 @@
-"""Safety verdicts of the feeder controller: input staleness, encoder stall, mode requirements.
+"""Safety verdicts of the feeder controller: input staleness, implausible feedback, encoder
+stall, mode requirements.
 
 Pure judgements on time-stamped samples; the tick (controller.step) turns them into the
 fail-safe reactions of docs/control.md (hold the feeder, fall back to a fixed gap target,
@@ -12,6 +13,7 @@ import math
 from dataclasses import dataclass
 
 from controller.commands import Mode
+from controller.params import FeederParams
 from controller.signals import FeederFault, FeederFeedback
 
 
@@ -65,6 +67,82 @@ def feedback_problem(fb: FeederFeedback) -> str | None:
     return None
 
 
+# Implausible feedback (docs/control.md, "Implausible feedback"). A CRC-valid sample can still
+# be untrue (a broken encoder or current sensor, a firmware fault, a frame corrupted before its
+# CRC was computed); numbers this feeder cannot produce are a fault, not data. Module
+# constants, not configuration: they describe what a measurement can be, not a tuning.
+
+IMPLAUSIBLE_SPEED_FACTOR = 1.5
+"""Line speed, and encoder travel between two samples, beyond this factor times the motor's
+no-load line speed at full PWM (``FeederParams.max_line_speed_m_s``, 1.2 m/s: 1.8 m/s) is
+implausible. The margin covers what can honestly exceed the no-load speed: a supply above
+nominal (a charged 12 V battery at 13.8 V: x1.15), speed-loop overshoot, a vehicle pulling the
+unpowered line, the board's speed estimate from tick differences over a short window, and
+time-stamp jitter of host-stamped samples. The controller's own limit is lower still
+(``limits.max_line_speed_m_s`` 1.0 m/s), so a true reading reaches the threshold only 1.8x
+faster than the feeder is ever asked to go; absurd readings (40 m/s) are far beyond it."""
+
+ENCODER_SLACK_TICKS = 2
+"""Added to the encoder travel allowed between two samples: each count is the floor of the
+wheel's position (one tick), and the board latches it at its own sampling edge (one more)."""
+
+
+def encoder_travel_allowed_ticks(dt_s: float, feeder: FeederParams, period_s: float) -> float:
+    """Most encoder ticks the wheel can turn between two samples ``dt_s`` apart (their own time
+    stamps; at least one nominal period ``period_s``, so two samples stamped close together,
+    e.g. read in one burst, are not judged on a near-zero interval)."""
+    top_m_s = IMPLAUSIBLE_SPEED_FACTOR * feeder.max_line_speed_m_s
+    return top_m_s * max(dt_s, period_s) / feeder.metres_per_tick + ENCODER_SLACK_TICKS
+
+
+def feedback_implausibility(
+    fb: FeederFeedback, previous: FeederFeedback | None, feeder: FeederParams, period_s: float
+) -> str | None:
+    """Why a sample with usable numbers (:func:`feedback_numbers_ok`) cannot be true, or None.
+
+    Implausible: |line speed| (wheel speed x R) beyond ``IMPLAUSIBLE_SPEED_FACTOR`` times the
+    motor's; |current| above the board's over-current trip (``max_current_a``) or a supply
+    below its undervoltage threshold (``min_supply_v``) without the board's own fault bit (the
+    board trips at those limits: a reading beyond them with no trip is not believable; with the
+    bit it is a board fault, FEEDER_FAULT); a non-finite current or voltage; an encoder count
+    that moved further since ``previous`` (the previous sample, None for the first) than
+    :func:`encoder_travel_allowed_ticks`."""
+    speed = fb.wheel_speed_rad_s * feeder.wheel_radius_m
+    top = IMPLAUSIBLE_SPEED_FACTOR * feeder.max_line_speed_m_s
+    if abs(speed) > top:
+        return (
+            f"line speed {speed:.2f} m/s is beyond what the motor can do ({top:.2f} m/s, "
+            f"{IMPLAUSIBLE_SPEED_FACTOR:g} x its {feeder.max_line_speed_m_s:.2f} m/s)"
+        )
+    faults = int(fb.faults) if isinstance(fb.faults, int) else 0
+    current = fb.motor_current_a
+    if not _is_finite_number(current):
+        return f"motor current {current!r} A is not a finite number"
+    if abs(current) > feeder.max_current_a and not faults & FeederFault.OVERCURRENT:
+        return (
+            f"motor current {current:.2f} A is beyond the board's {feeder.max_current_a:.2f} A "
+            f"over-current trip, and the board did not trip"
+        )
+    supply = fb.supply_voltage_v
+    if not _is_finite_number(supply):
+        return f"supply voltage {supply!r} V is not a finite number"
+    if supply < feeder.min_supply_v and not faults & FeederFault.UNDERVOLTAGE:
+        return (
+            f"supply voltage {supply:.2f} V is below the board's {feeder.min_supply_v:.2f} V "
+            f"undervoltage threshold, and the board did not flag it"
+        )
+    if previous is not None:
+        jump = fb.encoder_ticks - previous.encoder_ticks
+        dt = fb.t_s - previous.t_s
+        allowed = encoder_travel_allowed_ticks(dt, feeder, period_s)
+        if abs(jump) > allowed:
+            return (
+                f"encoder count jumped by {jump} ticks between samples {max(dt, 0.0):.3f} s "
+                f"apart (at most {math.floor(allowed)} ticks are possible)"
+            )
+    return None
+
+
 # What each mode needs. Every mode that drives the motor needs fresh feeder feedback.
 POWERED_MODES = frozenset(
     {Mode.GAP, Mode.LENGTH, Mode.RELEASE, Mode.ROV_SPEED, Mode.GAP_PD, Mode.HYBRID}
@@ -88,6 +166,7 @@ class InputVerdict:
     flex_fresh: bool
     vehicle_fresh: bool
     feeder_problem: str | None  # fault bits / bad numbers in a fresh sample
+    feeder_implausible: str | None = None  # latched: why the feedback cannot be true
 
 
 def refusal_reason(
@@ -117,6 +196,8 @@ def refusal_reason(
         )
     if v.feeder_problem is not None:
         return f"{label} mode refused: {v.feeder_problem}."
+    if v.feeder_implausible is not None:
+        return f"{label} mode refused: the feeder feedback is implausible ({v.feeder_implausible})."
     if mode in GAP_MODES:
         if not v.flex_fresh:
             return (

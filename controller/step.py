@@ -5,8 +5,9 @@ FeederCommand and a status out (Figure 14, Sections 3.5, 4.2 and 4.3; docs/contr
 the next (as ros2_controllers' ``update_and_write_commands``):
 
 1. measure (:class:`Measurements`): input ages and verdicts (controller.safety) of the feeder,
-   flex and vehicle samples; length from the encoder (controller.feeder.LengthCounter); the
-   flex chain on each *new* flex sample; the encoder stall detector;
+   flex and vehicle samples; implausible feeder feedback judged and latched; length from the
+   encoder (controller.feeder.LengthCounter); the flex chain on each *new* flex sample; the
+   encoder stall detector;
 2. apply commands: each operator command answered by a CommandResult (refusals carry one
    clear sentence);
 3. supervise release (:class:`ReleaseWatch`): release completion and auto-release (V-system
@@ -78,6 +79,8 @@ from controller.safety import (
     EncoderStallDetector,
     InputVerdict,
     describe_age,
+    encoder_travel_allowed_ticks,
+    feedback_implausibility,
     feedback_numbers_ok,
     feedback_problem,
     is_fresh,
@@ -176,8 +179,8 @@ class Measurements:
     t_s: float
     dt_s: float
     verdict: InputVerdict  # ages and freshness of the three inputs
-    feeder_ok: bool  # feeder sample fresh and without a problem
-    line_speed_m_s: float  # measured omega R (0 without a usable sample)
+    feeder_ok: bool  # feeder sample fresh, without a problem, plausible
+    line_speed_m_s: float  # measured omega R (0 without a usable, plausible sample)
     ticks: int | None  # newest encoder count
     length_m: float  # deployed length from the encoder
     motor_current_a: float | None  # of the newest feeder sample
@@ -217,11 +220,13 @@ class Targets:
 
 @dataclass(slots=True)
 class _FeederState:
-    """The encoder's length counter, the stall detector and the last feeder sample seen."""
+    """The encoder's length counter, the stall detector, the implausibility latch."""
 
-    length: LengthCounter
+    length: LengthCounter  # counts plausible samples only
     stall: EncoderStallDetector = field(default_factory=EncoderStallDetector)
-    key: tuple[int, float] | None = None  # (seq, t_s) of the last sample given to the stall
+    key: tuple[int, float] | None = None  # (seq, t_s) of the last sample judged
+    previous: FeederFeedback | None = None  # the sample before it (encoder-jump reference)
+    implausible: str | None = None  # why the newest sample cannot be true (latched)
 
 
 @dataclass(slots=True)
@@ -419,8 +424,9 @@ class FeederController:
                 flex_fresh,
                 fresh_veh is not None,
                 problem,
+                self._feeder.implausible,
             ),
-            feeder_ok=feeder_fresh and problem is None,
+            feeder_ok=feeder_fresh and problem is None and self._feeder.implausible is None,
             line_speed_m_s=v_meas,
             ticks=length.ticks,
             length_m=length.length_m,
@@ -435,23 +441,48 @@ class FeederController:
         )
 
     def _measure_feeder(self, fb: FeederFeedback) -> float:
-        """Length and stall detector from a usable sample; returns the measured line speed
-        (0 from an unusable one). A newly latched stall switches to hold."""
+        """Judge a new sample (controller.safety.feedback_implausibility; the verdict stays
+        latched until the next new sample); from a usable, plausible one: the length, the
+        stall detector and the measured line speed (0 otherwise). A newly latched stall
+        switches to hold."""
         cfg = self._cfg
         if not feedback_numbers_ok(fb):
             return 0.0
         fs = self._feeder
-        fs.length.update(fb.encoder_ticks, fb.t_s)
-        ticks = fs.length.ticks
         key = (fb.seq, fb.t_s)
-        if key != fs.key:
+        new = key != fs.key
+        if new:
             fs.key = key
+            fs.implausible = feedback_implausibility(fb, fs.previous, cfg.feeder, cfg.dt_s)
+            fs.previous = fb
+        if fs.implausible is not None:
+            return 0.0  # not data: the length and the stall keep the last plausible sample
+        self._count(fb)
+        ticks = fs.length.ticks
+        if new:
             sc = cfg.stall
             if sc.enabled and ticks is not None:
                 was = fs.stall.latched
                 if fs.stall.update(fb.t_s, ticks, fb.pwm_applied, sc.pwm, sc.time_s) and not was:
                     self._switch(Mode.HOLD)
         return line_speed_m_s(fb.wheel_speed_rad_s, cfg.feeder.wheel_radius_m)
+
+    def _count(self, fb: FeederFeedback) -> None:
+        """Length from a plausible sample. After implausible ones, a count no motor could have
+        reached from the last counted sample (a board reset, a count that stayed jumped)
+        re-bases the counter: the length from before the jump is kept (the feeder was held
+        meanwhile) and a release in progress keeps its remaining length."""
+        length = self._feeder.length
+        last_ticks, last_t_s = length.ticks, length.t_s
+        if last_ticks is not None and last_t_s is not None:
+            dt = fb.t_s - last_t_s
+            allowed = encoder_travel_allowed_ticks(dt, self._cfg.feeder, self._cfg.dt_s)
+            if abs(fb.encoder_ticks - last_ticks) > allowed:
+                length.restart(fb.encoder_ticks, fb.t_s)
+                if self._release.run is not None:
+                    self._release.run.shift(fb.encoder_ticks - last_ticks)
+                return
+        length.update(fb.encoder_ticks, fb.t_s)
 
     def _measure_flex(self, flex: FlexSample) -> None:
         """The flex chain on a new sample (seq, t_s); the last reading is kept otherwise."""
@@ -1043,6 +1074,15 @@ class FeederController:
         if v.feeder_problem is not None:
             active.append(
                 (AlarmCode.FEEDER_FAULT, Severity.CRITICAL, f"Feeder held: {v.feeder_problem}.")
+            )
+        if v.feeder_implausible is not None:
+            active.append(
+                (
+                    AlarmCode.FEEDER_IMPLAUSIBLE,
+                    Severity.CRITICAL,
+                    f"Feeder held: implausible feedback, the {v.feeder_implausible}; it clears "
+                    f"on the next plausible sample.",
+                )
             )
         if self._feeder.stall.latched:
             active.append(

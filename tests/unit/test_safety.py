@@ -12,10 +12,15 @@ from hypothesis import strategies as st
 
 from controller.commands import AlarmCode, Mode, Release, SetMode, Severity, Stop
 from controller.config import ControllerConfig, GapTargets
+from controller.params import FeederParams
 from controller.safety import (
+    ENCODER_SLACK_TICKS,
+    IMPLAUSIBLE_SPEED_FACTOR,
     EncoderStallDetector,
     InputVerdict,
     describe_age,
+    encoder_travel_allowed_ticks,
+    feedback_implausibility,
     feedback_problem,
     is_fresh,
     refusal_reason,
@@ -82,6 +87,68 @@ def test_feedback_problem() -> None:
     assert "unusable numbers" in (feedback_problem(bad) or "")
     odd = FeederFeedback(0.0, 0, 1.5, 0.0, 0.0, 0.0, 12.0)  # type: ignore[arg-type]
     assert "non-integer encoder count" in (feedback_problem(odd) or "")
+
+
+FEEDER = FeederParams()  # R 0.04 m, N 2048, 1.2 m/s, 8 A, 10.5 V
+
+
+def sample(
+    t: float = 0.04,
+    ticks: int = 1000,
+    wheel: float = 5.0,
+    current: float = 1.0,
+    supply: float = 12.0,
+    faults: FeederFault = FeederFault.NONE,
+) -> FeederFeedback:
+    return FeederFeedback(t, 1, ticks, wheel, 0.2, current, supply, faults)
+
+
+def test_implausible_numbers_at_their_exact_limits() -> None:
+    judge = feedback_implausibility
+    assert IMPLAUSIBLE_SPEED_FACTOR == 1.5 and ENCODER_SLACK_TICKS == 2
+    assert judge(sample(), None, FEEDER, DT) is None
+    # line speed: 1.5 x 1.2 m/s = 1.8 m/s = 45 rad/s at R = 0.04 m
+    assert judge(sample(wheel=44.999), None, FEEDER, DT) is None
+    for wheel in (45.01, -45.01, 1000.0):
+        assert "beyond what the motor can do (1.80 m/s" in (
+            judge(sample(wheel=wheel), None, FEEDER, DT) or ""
+        )
+    # current: the board trips above 8 A; beyond it with the trip bit it is a board fault
+    assert judge(sample(current=8.0), None, FEEDER, DT) is None
+    assert judge(sample(current=-8.0), None, FEEDER, DT) is None
+    for amps in (8.01, -8.01, 100.0):
+        assert "over-current trip" in (judge(sample(current=amps), None, FEEDER, DT) or "")
+    assert judge(sample(current=9.0, faults=FeederFault.OVERCURRENT), None, FEEDER, DT) is None
+    for bad in (math.nan, math.inf):
+        assert "not a finite number" in (judge(sample(current=bad), None, FEEDER, DT) or "")
+    # supply: the board flags undervoltage below 10.5 V
+    assert judge(sample(supply=10.5), None, FEEDER, DT) is None
+    assert "undervoltage" in (judge(sample(supply=10.49), None, FEEDER, DT) or "")
+    assert "undervoltage" in (judge(sample(supply=0.0), None, FEEDER, DT) or "")
+    assert judge(sample(supply=9.0, faults=FeederFault.UNDERVOLTAGE), None, FEEDER, DT) is None
+    assert "not a finite number" in (judge(sample(supply=math.nan), None, FEEDER, DT) or "")
+
+
+def test_encoder_travel_allowed_between_two_samples() -> None:
+    # 1.8 m/s for 0.04 s = 0.072 m = 586.7 ticks of 0.1227 mm, plus 2 ticks
+    assert encoder_travel_allowed_ticks(0.04, FEEDER, DT) == pytest.approx(588.70, abs=0.01)
+    assert encoder_travel_allowed_ticks(0.001, FEEDER, DT) == pytest.approx(588.70, abs=0.01)
+    assert encoder_travel_allowed_ticks(-0.5, FEEDER, DT) == pytest.approx(588.70, abs=0.01)
+    assert encoder_travel_allowed_ticks(0.1, FEEDER, DT) == pytest.approx(1468.77, abs=0.01)
+    judge = feedback_implausibility
+    prev = sample(t=0.0, ticks=1000)
+    assert judge(sample(t=0.04, ticks=1588), prev, FEEDER, DT) is None
+    assert judge(sample(t=0.04, ticks=412), prev, FEEDER, DT) is None
+    why = judge(sample(t=0.04, ticks=1589), prev, FEEDER, DT)
+    assert why == (
+        "encoder count jumped by 589 ticks between samples 0.040 s apart "
+        "(at most 588 ticks are possible)"
+    )
+    assert judge(sample(t=0.04, ticks=411), prev, FEEDER, DT) is not None
+    assert judge(sample(t=0.001, ticks=1588), prev, FEEDER, DT) is None  # one period's floor
+    assert judge(sample(t=0.1, ticks=2468), prev, FEEDER, DT) is None
+    assert judge(sample(t=0.1, ticks=2469), prev, FEEDER, DT) is not None
+    assert "1000000000 ticks" in (judge(sample(ticks=10**9 + 1000), prev, FEEDER, DT) or "")
 
 
 @settings(max_examples=150, deadline=None)
