@@ -1,9 +1,9 @@
 """Core tick compute time without the plant (issue 4, Performance: p99 < 1 ms).
 
-``FeederController.tick`` in gap mode on synthetic, always-fresh inputs (the encoder advancing
-at a steady payout, the flex counts sweeping the calibrated range, the ROV telemetry ramping),
-timed per call with ``perf_counter_ns``. Baseline, measured in the same run: the same harness
-(building the inputs) with a trivial function instead of the tick.
+``FeederController.tick`` in gap mode on synthetic, always-fresh inputs (the encoder swinging
++-0.6 m at a speed the motor can make, the flex counts sweeping the calibrated range, the ROV
+telemetry ramping), timed per call with ``perf_counter_ns``. Baseline, measured in the same
+run: the same harness (building the inputs) with a trivial function instead of the tick.
 
     .venv/bin/python benchmarks/tick_bench.py [--ticks 20000]
 """
@@ -46,7 +46,8 @@ def make_inputs(n: int, loop_hz: float = 25.0) -> list[TickInputs]:
         out.append(
             TickInputs(
                 t_s=t,
-                feeder=FeederFeedback(t, k, int(200.0 * t / 0.000122718), 2.5, 0.2, 1.0, 12.0),
+                # the wheel swings +-0.61 m (at most 0.19 m/s): a count a motor can make
+                feeder=FeederFeedback(t, k, int(5000 * math.sin(phase)), 2.5, 0.2, 1.0, 12.0),
                 flex=FlexSample(t, k, int(1400 + 600 * math.sin(phase))),
                 vehicle=VehicleTelemetry(
                     t, k, 0.2 + 0.1 * math.sin(phase), SpeedSource.MEASURED, 1.5, 0.0
