@@ -39,8 +39,8 @@ from controller.vsystem import (
     cross_section_area_m2,
     solve_steady_states,
 )
+from hardware.sim.params import KinematicVehicleParams, PlantScenario, ScriptedCommand
 from hardware.sim.plant import Plant
-from hardware.sim.scenario import KinematicVehicleParams, PlantScenario, ScriptedCommand
 
 FEEDER = np.array([0.0, 0.0, 0.0])
 ROV = np.array([4.0, 0.0, 0.5])  # attachment point (z down)

@@ -18,7 +18,7 @@ import numpy as np
 from controller.params import FeederParams
 from controller.signals import FeederCommand, FeederFault, FeederFeedback
 from hardware.sim import kernels as K  # noqa: N812
-from hardware.sim.scenario import FeederMotorParams
+from hardware.sim.params import FeederMotorParams
 
 
 class FeederModel:

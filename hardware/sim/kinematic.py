@@ -10,7 +10,7 @@ import math
 import numpy as np
 
 from controller.signals import RovCommand, RovSetpoint, RovThrust, SpeedSource, VehicleTelemetry
-from hardware.sim.scenario import KinematicVehicleParams
+from hardware.sim.params import KinematicVehicleParams
 
 
 def _wrap_pi(a: float) -> float:

@@ -17,21 +17,12 @@ import numpy as np
 
 from controller.signals import FeederCommand, FlexSample, RovCommand, VehicleTelemetry
 from hardware.sim.feeder import FeederModel
+from hardware.sim.flex import FlexSensorModel
 from hardware.sim.kinematic import KinematicVehicle
-from hardware.sim.scenario import PlantScenario
+from hardware.sim.params import FlexSensorParams, PlantScenario, RovParams
+from hardware.sim.rov import RovModel
 from hardware.sim.tether import Tether
 from hardware.sim.vehicle import SimVehicle
-
-try:
-    from hardware.sim.flex import FlexSensorModel, FlexSensorParams
-except ImportError:  # pragma: no cover - plant works without the sensor model
-    FlexSensorModel = None  # type: ignore[assignment,misc]
-    FlexSensorParams = None  # type: ignore[assignment,misc]
-try:
-    from hardware.sim.rov import RovModel, RovParams
-except ImportError:  # pragma: no cover
-    RovModel = None  # type: ignore[assignment,misc]
-    RovParams = None  # type: ignore[assignment,misc]
 
 
 @dataclass(frozen=True, slots=True)
@@ -73,8 +64,6 @@ class Plant:
         self._end_mass_kg = 0.0
         self.vehicle: SimVehicle
         if s.vehicle == "rov":
-            if RovModel is None:
-                raise ValueError("vehicle: 'rov' needs hardware.sim.rov")
             self.vehicle = RovModel(s.rov if s.rov is not None else RovParams(), pos, s.rov_yaw_rad)
             rp = self.vehicle.params
             # the ROV's inertia along the tether (surge: mass + added mass)
@@ -117,8 +106,8 @@ class Plant:
             self.feeder.set_command(FeederCommand(pwm=0.0, enable=False, brake=False))
         elif s.feeder_initial == "pwm":
             self.feeder.set_command(FeederCommand(pwm=s.feeder_initial_pwm))
-        self.flex = None
-        if s.compliant and FlexSensorModel is not None:
+        self.flex: FlexSensorModel | None = None
+        if s.compliant:
             self.flex = FlexSensorModel(s.flex if s.flex is not None else FlexSensorParams(), rng)
         self._span_m = 0.110 if self.flex is None else float(self.flex.params.length_m)
         self._script = list(s.rov_script)

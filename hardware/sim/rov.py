@@ -77,8 +77,6 @@ only (roll/pitch moments are absorbed by the stabilised attitude).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
-from typing import Literal
 
 import numpy as np
 
@@ -89,14 +87,18 @@ from controller.signals import (
     SpeedSource,
     VehicleTelemetry,
 )
+from hardware.sim.params import RovParams
 
-KGF_N = 9.80665
-_C45 = math.sqrt(0.5)
+# RovParams comes from hardware.sim.params and is still imported from here by app/cli/evaluate.py
+__all__ = [
+    "N_THRUSTERS",
+    "RovModel",
+    "RovParams",
+    "steady_surge_speed_m_s",
+    "steady_yaw_rate_rad_s",
+    "thruster_power_w",
+]
 
-# Unit thrust directions (body x, y) of the four horizontal thrusters (von Benzon 2022, eq. 14):
-# 1 front-right, 2 front-left, 3 rear-right, 4 rear-left. Sign pattern (x, y) of their positions.
-_H_POS_SIGNS = ((1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0))
-_H_DIRS = ((_C45, -_C45), (_C45, _C45), (-_C45, -_C45), (-_C45, _C45))
 # Vertical thrusters 5..8: positions (+-x, +-y), thrust direction along body z (+1 = down).
 _V_POS_SIGNS = ((1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0))
 _V_DIRS = (-1.0, 1.0, 1.0, -1.0)
@@ -112,143 +114,6 @@ def _wrap_pi(angle_rad: float) -> float:
 def _check_finite(name: str, value: float) -> None:
     if not math.isfinite(value):
         raise ValueError(f"{name}: must be finite, got {value!r}")
-
-
-@dataclass(frozen=True, slots=True)
-class RovParams:
-    """Every coefficient of the simulated vehicle (defaults: BlueROV2 Heavy, see module doc)."""
-
-    # rigid body and added mass (von Benzon 2022 Table A1)
-    mass_kg: float = 13.5
-    inertia_yaw_kg_m2: float = 0.37
-    added_mass_surge_kg: float = 6.36
-    added_mass_sway_kg: float = 7.12
-    added_mass_heave_kg: float = 18.68
-    added_inertia_yaw_kg_m2: float = 0.222
-    # damping (Wu 2018 via von Benzon 2022)
-    damping_linear_surge_n_s_m: float = 13.7
-    damping_linear_sway_n_s_m: float = 0.0
-    damping_linear_heave_n_s_m: float = 33.0
-    damping_linear_yaw_n_m_s_rad: float = 0.0
-    damping_quadratic_surge_n_s2_m2: float = 141.0
-    damping_quadratic_sway_n_s2_m2: float = 217.0
-    damping_quadratic_heave_n_s2_m2: float = 190.0
-    damping_quadratic_yaw_n_m_s2_rad2: float = 1.5
-    # buoyancy minus weight; positive = floats up ("slightly positive", trimmed vehicle)
-    net_buoyancy_n: float = 1.0
-    # thrusters (T200 at 14 V) and their layout
-    thruster_max_forward_n: float = 4.52 * KGF_N
-    thruster_max_reverse_n: float = 3.52 * KGF_N
-    thruster_full_power_w: float = 290.0
-    thruster_power_exponent: float = 1.5
-    horizontal_thruster_x_m: float = 0.156
-    horizontal_thruster_y_m: float = 0.111
-    vertical_thruster_x_m: float = 0.120
-    vertical_thruster_y_m: float = 0.218
-    # tether attachment in the body frame: left side of the back
-    attachment_x_m: float = -0.23
-    attachment_y_m: float = -0.20
-    attachment_z_m: float = 0.0
-    # the vehicle's own loops (RovSetpoint: PID speed, PD depth and yaw)
-    surge_kp_n_s_m: float = 60.0
-    surge_ki_n_m: float = 200.0
-    surge_kd_n_s2_m: float = 0.0
-    sway_kp_n_s_m: float = 60.0
-    sway_ki_n_m: float = 200.0
-    sway_kd_n_s2_m: float = 0.0
-    depth_kp_n_m: float = 150.0
-    depth_kd_n_s_m: float = 80.0
-    yaw_kp_n_m_rad: float = 9.5
-    yaw_kd_n_m_s_rad: float = 4.3
-    # RovThrust interpretation: the fraction is the pilot's joystick command; ArduSub scales it
-    # by its pilot gain (JS_GAIN_DEFAULT 0.5) before the thrusters see it (module doc)
-    pilot_gain: float = 0.5
-    thrust_command_exponent: float = 1.0  # body demand = sign(g c) |g c|^e of the axis maximum
-    thrust_yaw_mode: Literal["rate", "moment"] = "rate"
-    thrust_yaw_rate_full_rad_s: float = math.radians(202.5)
-    yaw_rate_kp_n_m_s_rad: float = 5.0
-
-    def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if f.name == "thrust_yaw_mode":
-                if value not in ("rate", "moment"):
-                    raise ValueError(f"thrust_yaw_mode: must be 'rate' or 'moment', got {value!r}")
-                continue
-            if not isinstance(value, int | float) or isinstance(value, bool):
-                raise ValueError(f"{f.name}: must be a number, got {value!r}")
-            _check_finite(f.name, float(value))
-        positive = (
-            "mass_kg",
-            "inertia_yaw_kg_m2",
-            "thruster_max_forward_n",
-            "thruster_max_reverse_n",
-            "thruster_power_exponent",
-            "horizontal_thruster_x_m",
-            "horizontal_thruster_y_m",
-            "vertical_thruster_x_m",
-            "vertical_thruster_y_m",
-            "thrust_command_exponent",
-            "thrust_yaw_rate_full_rad_s",
-        )
-        for name in positive:
-            if getattr(self, name) <= 0.0:
-                raise ValueError(f"{name}: must be > 0, got {getattr(self, name)!r}")
-        non_negative = [
-            f.name
-            for f in fields(self)
-            if f.name.startswith(("added_", "damping_", "surge_k", "sway_k", "depth_k", "yaw_k"))
-        ] + ["thruster_full_power_w", "yaw_rate_kp_n_m_s_rad"]
-        for name in non_negative:
-            if getattr(self, name) < 0.0:
-                raise ValueError(f"{name}: must be >= 0, got {getattr(self, name)!r}")
-        if self.damping_linear_surge_n_s_m + self.damping_quadratic_surge_n_s2_m2 <= 0.0:
-            raise ValueError("damping_*_surge: surge needs some damping (linear or quadratic)")
-        if abs(self.net_buoyancy_n) > 0.5 * self.mass_kg * 9.81:
-            raise ValueError(
-                f"net_buoyancy_n: must be within +-half the weight, got {self.net_buoyancy_n!r}"
-            )
-        if not 0.0 < self.pilot_gain <= 1.0:
-            raise ValueError(f"pilot_gain: must be in (0, 1], got {self.pilot_gain!r}")
-        if not 0.1 <= self.thrust_command_exponent <= 3.0:
-            raise ValueError(
-                f"thrust_command_exponent: must be in [0.1, 3], got {self.thrust_command_exponent}"
-            )
-        for name in ("attachment_x_m", "attachment_y_m", "attachment_z_m"):
-            if abs(getattr(self, name)) > 1.0:
-                raise ValueError(
-                    f"{name}: must be within 1 m of the centre, got {getattr(self, name)}"
-                )
-
-    # -- derived quantities --------------------------------------------------------------
-    @property
-    def yaw_arm_m(self) -> float:
-        """Yaw moment arm of one 45-degree horizontal thruster."""
-        return (self.horizontal_thruster_x_m + self.horizontal_thruster_y_m) * _C45
-
-    def horizontal_allocation(self) -> np.ndarray:
-        """3 x 4 configuration matrix: thrusts (N) -> body (X, Y, N)."""
-        hx, hy = self.horizontal_thruster_x_m, self.horizontal_thruster_y_m
-        cols = []
-        for (sx, sy), (dx, dy) in zip(_H_POS_SIGNS, _H_DIRS, strict=True):
-            px, py = sx * hx, sy * hy
-            cols.append((dx, dy, px * dy - py * dx))
-        return np.array(cols, dtype=float).T
-
-    def axis_max(self) -> tuple[float, float, float, float]:
-        """Largest pure surge force, sway force, yaw moment and heave force (all N / N.m) that
-        the allocation can produce (the "100 %" of a RovThrust fraction)."""
-        pinv = np.linalg.pinv(self.horizontal_allocation())
-        out = []
-        for k in range(3):
-            t = pinv[:, k]
-            out.append(min(self._limit_for(ti) / abs(ti) for ti in t if abs(ti) > 1e-12))
-        # vertical: t_i = d_i Z / 4 -> two run forward, two reverse
-        out.append(4.0 * min(self.thruster_max_forward_n, self.thruster_max_reverse_n))
-        return out[0], out[1], out[2], out[3]
-
-    def _limit_for(self, thrust: float) -> float:
-        return self.thruster_max_forward_n if thrust >= 0.0 else self.thruster_max_reverse_n
 
 
 def thruster_power_w(params: RovParams, thrust_n: float) -> float:

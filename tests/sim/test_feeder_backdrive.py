@@ -8,8 +8,9 @@ import pytest
 
 from controller.signals import RovSetpoint
 from hardware.sim.feeder import FeederModel
+from hardware.sim.params import FeederMotorParams
 from hardware.sim.plant import Plant
-from hardware.sim.scenario import FeederMotorParams, section_3_3
+from hardware.sim.scenario import section_3_3
 
 
 def _pulled(motor: FeederMotorParams) -> Plant:

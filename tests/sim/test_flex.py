@@ -21,11 +21,11 @@ from controller.sensing import (
 from controller.signals import FlexSample
 from hardware.sim.flex import (
     FlexSensorModel,
-    FlexSensorParams,
     bend_for_gap_rad,
     derive_default_calibration,
     gap_for_bend_m,
 )
+from hardware.sim.params import FlexSensorParams
 
 ELL_M = 0.6
 

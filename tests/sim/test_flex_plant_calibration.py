@@ -15,9 +15,10 @@ from controller.sensing import (
     plant_flex_calibration,
 )
 from controller.signals import RovSetpoint
-from hardware.sim.flex import FlexSensorParams, plant_calibration_points
+from hardware.sim.calibration import plant_calibration_points
+from hardware.sim.params import FlexSensorParams, ScriptedCommand
 from hardware.sim.plant import Plant
-from hardware.sim.scenario import ScriptedCommand, section_3_3
+from hardware.sim.scenario import section_3_3
 
 # validation states: speeds between the calibration speeds, another noise seed
 VALIDATION_SPEEDS_M_S = (0.12, 0.22, 0.35, 0.45, 0.7, 0.9, 1.2)

@@ -12,8 +12,9 @@ from hypothesis import strategies as st
 
 from controller.params import FeederParams, TetherParams, VSystemParams
 from controller.signals import FeederCommand, RovSetpoint
+from hardware.sim.params import ScriptedCommand
 from hardware.sim.plant import Plant
-from hardware.sim.scenario import ScriptedCommand, section_3_3, step_script
+from hardware.sim.scenario import section_3_3, step_script
 from hardware.sim.tether import discretise
 
 LENGTH_TOL = 0.005
@@ -256,7 +257,7 @@ def test_a_taut_braked_tether_holds_the_rov_at_full_thrust() -> None:
 
 
 def test_current_schedule_is_interpolated_and_a_moving_feeder_carries_the_cable() -> None:
-    from hardware.sim.scenario import CurrentPoint
+    from hardware.sim.params import CurrentPoint
 
     s = section_3_3(
         current_schedule=(CurrentPoint(0.0, (0.0, 0.0, 0.0)), CurrentPoint(2.0, (0.2, -0.1, 0.0))),

@@ -13,9 +13,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from controller.signals import RovSetpoint, RovThrust, SpeedSource
+from hardware.sim.params import RovParams
 from hardware.sim.rov import (
     RovModel,
-    RovParams,
     steady_surge_speed_m_s,
     steady_yaw_rate_rad_s,
     thruster_power_w,

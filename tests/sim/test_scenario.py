@@ -8,13 +8,8 @@ from pathlib import Path
 import pytest
 
 from controller.signals import RovSetpoint, RovThrust
-from hardware.sim.scenario import (
-    PlantScenario,
-    ScenarioError,
-    evaluation,
-    load_scenario,
-    section_3_3,
-)
+from hardware.sim.params import PlantScenario, ScenarioError
+from hardware.sim.scenario import evaluation, load_scenario, section_3_3
 
 
 def _write(tmp_path: Path, text: str) -> Path:

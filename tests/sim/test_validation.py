@@ -14,14 +14,9 @@ import pytest
 from controller import vsystem
 from controller.params import TetherParams, VSystemParams
 from controller.signals import RovSetpoint
+from hardware.sim.params import KinematicVehicleParams, PlantScenario, ScriptedCommand
 from hardware.sim.plant import Plant
-from hardware.sim.scenario import (
-    KinematicVehicleParams,
-    PlantScenario,
-    ScriptedCommand,
-    section_3_3,
-    step_script,
-)
+from hardware.sim.scenario import section_3_3, step_script
 
 LENGTH_TOL = 0.005  # segment length error < 0.5 % in every test
 
