@@ -352,3 +352,50 @@ def test_cycle_check_sees_function_level_relative_and_by_name_imports(tmp_path: 
     text = describe_cycle(graph, cycles[0])
     assert "hardware/sim/b.py:2, in a function" in text
     assert "hardware/sim/a.py:1, module level" in text
+
+
+def plain_import_violations(path: Path) -> list[str]:
+    """Imports inside functions and imports guarded by ``except ImportError`` in ``path``."""
+    tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+    rel = path.relative_to(ROOT) if path.is_relative_to(ROOT) else path
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+            found.extend(
+                f"{rel}:{n.lineno}: import inside {node.name}()"
+                for n in ast.walk(node)
+                if isinstance(n, ast.Import | ast.ImportFrom)
+            )
+        elif isinstance(node, ast.Try):
+            caught: list[ast.expr] = []
+            for handler in node.handlers:
+                if isinstance(handler.type, ast.Tuple):
+                    caught.extend(handler.type.elts)
+                elif handler.type is not None:
+                    caught.append(handler.type)
+            if any(
+                isinstance(c, ast.Name) and c.id in ("ImportError", "ModuleNotFoundError")
+                for c in caught
+            ):
+                found.append(f"{rel}:{node.lineno}: import guarded by except ImportError")
+    return found
+
+
+def test_hardware_sim_imports_plainly() -> None:
+    """The simulated plant is one package of this build: its modules import each other at
+    module level, never inside a function or behind ``except ImportError``."""
+    files = sorted((ROOT / "hardware" / "sim").rglob("*.py"))
+    assert files
+    assert [v for path in files for v in plain_import_violations(path)] == []
+
+
+def test_plain_import_check_detects_both_dodges(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.py"
+    bad.write_text(
+        "try:\n    from hardware.sim.rov import RovParams\nexcept (ImportError, OSError):\n"
+        "    RovParams = None\n\ndef f():\n    from hardware.sim.plant import Plant\n"
+    )
+    assert plain_import_violations(bad) == [
+        f"{bad}:1: import guarded by except ImportError",
+        f"{bad}:7: import inside f()",
+    ]
