@@ -14,6 +14,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from controller.signals import FeederCommand, FlexSample, RovCommand, VehicleTelemetry
 from hardware.sim.feeder import FeederModel
@@ -24,28 +25,31 @@ from hardware.sim.rov import RovModel
 from hardware.sim.tether import Tether
 from hardware.sim.vehicle import SimVehicle
 
+FloatArray = npt.NDArray[np.float64]
+
 
 @dataclass(frozen=True, slots=True)
 class PlantSnapshot:
-    """The full state at one instant, for the 3D view and the recordings (copies)."""
+    """The full state at one instant, for the 3D view and the recordings (copies). Satisfies
+    ``app.runtime.api.PlantView`` (tests/sim/test_plant_view.py checks it with mypy)."""
 
     t_s: float
-    nodes_m: np.ndarray  # (N, 3), node 0 at the feeder
-    buoys_m: np.ndarray | None  # (2, 3): B1 (station side), B2 (ROV side)
-    ballast_m: np.ndarray | None
-    rov_position_m: np.ndarray
+    nodes_m: FloatArray  # (N, 3), node 0 at the feeder
+    buoys_m: FloatArray | None  # (2, 3): B1 (station side), B2 (ROV side)
+    ballast_m: FloatArray | None
+    rov_position_m: FloatArray
     rov_yaw_rad: float
-    attachment_m: np.ndarray
-    feeder_position_m: np.ndarray
+    attachment_m: FloatArray
+    feeder_position_m: FloatArray
     true_gap_m: float | None
     bend_rad: float | None
     pull_n: float  # magnitude of the tether force on the ROV
-    pull_vector_n: np.ndarray
+    pull_vector_n: FloatArray
     feeder_tension_n: float
     deployed_length_m: float  # true (sum of rest lengths)
     line_speed_m_s: float
     encoder_ticks: int
-    current_m_s: np.ndarray
+    current_m_s: FloatArray
     thruster_power_w: float
     segment_length_error_max: float  # since the start
 
