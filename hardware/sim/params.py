@@ -31,14 +31,23 @@ from controller.sensing import (
     fit_flex_calibration,
     plant_flex_calibration,
 )
-from controller.signals import RovCommand
+from controller.signals import RovCommand, RovSetpoint, RovThrust
 
 
 class ScenarioError(ValueError):
-    """A bad scenario value; the message names the key and the allowed range."""
+    """A bad scenario value; the message names the key and the allowed range (one line)."""
 
 
 Vec3 = tuple[float, float, float]
+
+_SHOWN_CHARS = 40
+
+
+def shown(value: object) -> str:
+    """``repr(value)`` cut to a few dozen characters, for one-line messages (a scenario file
+    can hold a 100 kB string where a number belongs)."""
+    text = repr(value)
+    return text if len(text) <= _SHOWN_CHARS else text[: _SHOWN_CHARS - 3] + "..."
 
 
 # ------------------------------------------------------------------------------------------
@@ -167,10 +176,12 @@ class RovParams:
             value = getattr(self, f.name)
             if f.name == "thrust_yaw_mode":
                 if value not in ("rate", "moment"):
-                    raise ValueError(f"thrust_yaw_mode: must be 'rate' or 'moment', got {value!r}")
+                    raise ValueError(
+                        f"thrust_yaw_mode: must be 'rate' or 'moment', got {shown(value)}"
+                    )
                 continue
             if not isinstance(value, int | float) or isinstance(value, bool):
-                raise ValueError(f"{f.name}: must be a number, got {value!r}")
+                raise ValueError(f"{f.name}: must be a number, got {shown(value)}")
             _check_finite(f.name, float(value))
         positive = (
             "mass_kg",
@@ -285,7 +296,7 @@ class FlexSensorParams:
         _check("divider_resistance_ohm", self.divider_resistance_ohm, 100.0, 1.0e7)
         _check("supply_v", self.supply_v, 0.5, 48.0)
         if isinstance(self.adc_bits, bool) or not isinstance(self.adc_bits, int):
-            raise ValueError(f"adc_bits must be an integer, got {self.adc_bits!r}")
+            raise ValueError(f"adc_bits must be an integer, got {shown(self.adc_bits)}")
         if not 8 <= self.adc_bits <= 24:
             raise ValueError(f"adc_bits must be in 8 .. 24, got {self.adc_bits}")
         _check("sample_rate_hz", self.sample_rate_hz, 1.0, 10_000.0)
@@ -478,6 +489,8 @@ RANGES: dict[str, tuple[float, float]] = {
     "feeder.ticks_per_rev": (1, 10**7),
     "feeder.max_line_speed_m_s": (0.01, 10.0),
     "feeder.max_line_accel_m_s2": (0.01, 100.0),
+    "feeder.max_current_a": (0.1, 100.0),
+    "feeder.min_supply_v": (0.0, 100.0),
     "tether.diameter_m": (1e-4, 0.1),
     "tether.drag_coefficient": (0.0, 5.0),
     "tether.tangential_drag_coefficient": (0.0, 1.0),
@@ -511,23 +524,47 @@ RANGES: dict[str, tuple[float, float]] = {
 }
 
 
-def check_number(key: str, value: object, integer: bool = False) -> float:
+# Scripted ROV commands: what the vehicles take (RovModel.command refuses the rest at run time)
+SETPOINT_SPEED_MAX_M_S = 3.0
+COMMAND_DEPTH_MAX_M = 300.0
+COMMAND_RANGES: dict[str, tuple[float, float]] = {
+    "surge_speed_m_s": (-SETPOINT_SPEED_MAX_M_S, SETPOINT_SPEED_MAX_M_S),
+    "sway_speed_m_s": (-SETPOINT_SPEED_MAX_M_S, SETPOINT_SPEED_MAX_M_S),
+    "depth_m": (0.0, COMMAND_DEPTH_MAX_M),
+    "yaw_rad": (-2 * math.pi, 2 * math.pi),
+    "surge": (-1.0, 1.0),  # RovThrust: fractions of full thrust
+    "yaw": (-1.0, 1.0),
+    "sway": (-1.0, 1.0),
+}
+
+
+def check_number(
+    key: str,
+    value: object,
+    integer: bool = False,
+    limits: tuple[float, float] | None = None,
+) -> float:
+    """``value`` as a float if it is a number (not a boolean), finite, an integer when asked,
+    and within ``limits`` (default: its range in :data:`RANGES`, if any); else
+    :class:`ScenarioError` naming ``key``."""
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ScenarioError(f"{key}: expected a number, got {value!r}")
+        raise ScenarioError(f"{key}: expected a number, got {shown(value)}")
     if integer and not isinstance(value, int):
-        raise ScenarioError(f"{key}: expected an integer, got {value!r}")
-    v = float(value)
-    if not math.isfinite(v):
+        raise ScenarioError(f"{key}: expected an integer, got {shown(value)}")
+    if isinstance(value, float) and not math.isfinite(value):
         raise ScenarioError(f"{key}: must be finite, got {value!r}")
-    lo, hi = RANGES.get(key, (-_INF, _INF))
-    if not lo <= v <= hi:
-        raise ScenarioError(f"{key}: must be in [{lo:g}, {hi:g}], got {value!r}")
-    return v
+    lo, hi = limits if limits is not None else RANGES.get(key, (-_INF, _INF))
+    if not lo <= value <= hi:  # exact for integers of any size
+        raise ScenarioError(f"{key}: must be in [{lo:g}, {hi:g}], got {shown(value)}")
+    try:
+        return float(value)
+    except OverflowError:  # an integer beyond any float
+        raise ScenarioError(f"{key}: must be finite, got {shown(value)}") from None
 
 
 def check_vec(key: str, value: object) -> Vec3:
     if not isinstance(value, tuple | list) or len(value) != 3:
-        raise ScenarioError(f"{key}: expected 3 numbers [x, y, z], got {value!r}")
+        raise ScenarioError(f"{key}: expected 3 numbers [x, y, z], got {shown(value)}")
     return typing.cast(Vec3, tuple(check_number(f"{key}[{i}]", v) for i, v in enumerate(value)))
 
 
@@ -581,14 +618,14 @@ def validate_scenario(s: PlantScenario) -> None:
     if abs(n_sub - round(n_sub)) > 1e-6 or round(n_sub) < 1:
         raise ScenarioError("vehicle_dt_s: must be a whole multiple of dt_s")
     if s.vehicle not in ("kinematic", "rov"):
-        raise ScenarioError(f"vehicle: must be 'kinematic' or 'rov', got {s.vehicle!r}")
+        raise ScenarioError(f"vehicle: must be 'kinematic' or 'rov', got {shown(s.vehicle)}")
     if s.slack_layout not in ("vertical", "horizontal"):
         raise ScenarioError(
-            f"slack_layout: must be 'vertical' or 'horizontal', got {s.slack_layout!r}"
+            f"slack_layout: must be 'vertical' or 'horizontal', got {shown(s.slack_layout)}"
         )
     if s.feeder_initial not in ("brake", "free", "pwm"):
         raise ScenarioError(
-            f"feeder_initial: must be 'brake', 'free' or 'pwm', got {s.feeder_initial!r}"
+            f"feeder_initial: must be 'brake', 'free' or 'pwm', got {shown(s.feeder_initial)}"
         )
     ell = s.vsystem.arm_length_m
     if s.compliant:
@@ -599,6 +636,10 @@ def validate_scenario(s: PlantScenario) -> None:
             )
         if s.initial_gap_m >= 2.0 * ell:
             raise ScenarioError(f"initial_gap_m: must be < 2 ell = {2 * ell:g} m")
+    if s.rov is not None and not isinstance(s.rov, RovParams):
+        raise ScenarioError(f"rov: expected RovParams or None, got {type(s.rov).__name__}")
+    if s.flex is not None and not isinstance(s.flex, FlexSensorParams):
+        raise ScenarioError(f"flex: expected FlexSensorParams or None, got {type(s.flex).__name__}")
     for prefix, obj in (
         ("motor", s.motor),
         ("feeder", s.feeder),
@@ -612,6 +653,7 @@ def validate_scenario(s: PlantScenario) -> None:
         if t < 0.0 or t < last:
             raise ScenarioError(f"rov_script[{i}].t_s: must be >= 0 and non-decreasing")
         last = t
+        _check_command(f"rov_script[{i}]", sc.command)
     last = -_INF
     for i, cp in enumerate(s.current_schedule):
         t = check_number(f"current_schedule[{i}].t_s", cp.t_s)
@@ -619,3 +661,15 @@ def validate_scenario(s: PlantScenario) -> None:
             raise ScenarioError(f"current_schedule[{i}].t_s: must be non-decreasing")
         last = t
         check_vec(f"current_schedule[{i}].current_m_s", cp.current_m_s)
+
+
+def _check_command(key: str, cmd: object) -> None:
+    """A scripted command's numbers within :data:`COMMAND_RANGES`."""
+    if isinstance(cmd, RovSetpoint):
+        names: tuple[str, ...] = ("surge_speed_m_s", "depth_m", "yaw_rad", "sway_speed_m_s")
+    elif isinstance(cmd, RovThrust):
+        names = ("surge", "yaw", "sway") + (() if cmd.depth_m is None else ("depth_m",))
+    else:
+        raise ScenarioError(f"{key}: expected RovSetpoint or RovThrust, got {type(cmd).__name__}")
+    for name in names:
+        check_number(f"{key}.{name}", getattr(cmd, name), limits=COMMAND_RANGES[name])

@@ -87,7 +87,7 @@ from controller.signals import (
     SpeedSource,
     VehicleTelemetry,
 )
-from hardware.sim.params import RovParams
+from hardware.sim.params import COMMAND_DEPTH_MAX_M, SETPOINT_SPEED_MAX_M_S, RovParams
 
 # RovParams comes from hardware.sim.params and is still imported from here by app/cli/evaluate.py
 __all__ = [
@@ -222,10 +222,13 @@ class RovModel:
         if isinstance(cmd, RovSetpoint):
             for name in ("surge_speed_m_s", "sway_speed_m_s", "depth_m", "yaw_rad"):
                 _check_finite(name, getattr(cmd, name))
-            if abs(cmd.surge_speed_m_s) > 3.0 or abs(cmd.sway_speed_m_s) > 3.0:
-                raise ValueError("surge/sway_speed_m_s: must be within +-3 m/s")
-            if not 0.0 <= cmd.depth_m <= 300.0:
-                raise ValueError(f"depth_m: must be in [0, 300], got {cmd.depth_m}")
+            v_max = SETPOINT_SPEED_MAX_M_S
+            if abs(cmd.surge_speed_m_s) > v_max or abs(cmd.sway_speed_m_s) > v_max:
+                raise ValueError(f"surge/sway_speed_m_s: must be within +-{v_max:g} m/s")
+            if not 0.0 <= cmd.depth_m <= COMMAND_DEPTH_MAX_M:
+                raise ValueError(
+                    f"depth_m: must be in [0, {COMMAND_DEPTH_MAX_M:g}], got {cmd.depth_m}"
+                )
             if not isinstance(self._cmd, RovSetpoint):
                 self._i_surge = self._i_sway = 0.0
         elif isinstance(cmd, RovThrust):
@@ -236,8 +239,10 @@ class RovModel:
                     raise ValueError(f"{name}: thrust fraction must be in [-1, 1], got {v}")
             if cmd.depth_m is not None:
                 _check_finite("depth_m", cmd.depth_m)
-                if not 0.0 <= cmd.depth_m <= 300.0:
-                    raise ValueError(f"depth_m: must be in [0, 300], got {cmd.depth_m}")
+                if not 0.0 <= cmd.depth_m <= COMMAND_DEPTH_MAX_M:
+                    raise ValueError(
+                        f"depth_m: must be in [0, {COMMAND_DEPTH_MAX_M:g}], got {cmd.depth_m}"
+                    )
         else:
             raise TypeError(f"command: expected RovSetpoint or RovThrust, got {type(cmd).__name__}")
         self._cmd = cmd

@@ -6,13 +6,14 @@ loader that names the bad key and its allowed range. The parameter records thems
 from __future__ import annotations
 
 import dataclasses
-import tomllib
+import re
 import typing
 from pathlib import Path
 from typing import Any
 
 from controller.params import BallastParams, BuoyParams, FeederParams, TetherParams, WaterParams
 from controller.signals import RovCommand, RovSetpoint, RovThrust
+from controller.tomlfile import TomlFileError, parse_toml
 from hardware.sim.params import (
     CurrentPoint,
     FeederMotorParams,
@@ -24,6 +25,7 @@ from hardware.sim.params import (
     ScriptedCommand,
     check_number,
     check_vec,
+    shown,
 )
 
 # PlantScenario, RovParams, ScenarioError and ScriptedCommand come from hardware.sim.params and
@@ -105,14 +107,17 @@ def _build(table: str, cls: type, data: object) -> Any:
     kwargs: dict[str, Any] = {}
     hints = typing.get_type_hints(cls)
     for key, value in data.items():
-        full = f"{table}.{key}"
+        full = f"{table}.{_name(key)}"
         if key not in names:
             raise ScenarioError(f"{full}: unknown key (allowed: {', '.join(sorted(names))})")
         hint = hints.get(key)
         default = names[key].default
         if isinstance(default, bool) or hint is bool:
             if not isinstance(value, bool):
-                raise ScenarioError(f"{full}: expected true or false, got {value!r}")
+                raise ScenarioError(f"{full}: expected true or false, got {shown(value)}")
+        elif isinstance(default, str):
+            if not isinstance(value, str):
+                raise ScenarioError(f"{full}: expected a string, got {shown(value)}")
         elif isinstance(default, int) and not isinstance(default, bool):
             check_number(full, value, integer=True)
         elif isinstance(default, float) or default is None:
@@ -132,15 +137,13 @@ def _command(i: int, entry: object) -> ScriptedCommand:
     t = check_number(f"{key}.t_s", entry["t_s"])
     rest = {k: v for k, v in entry.items() if k != "t_s"}
     for k, v in rest.items():
-        check_number(f"{key}.{k}", v)
+        check_number(f"{key}.{_name(k)}", v)  # the ranges: validate_scenario (COMMAND_RANGES)
     try:
         if "surge_speed_m_s" in rest:
             allowed = {"surge_speed_m_s", "depth_m", "yaw_rad", "sway_speed_m_s"}
             bad = set(rest) - allowed
             if bad:
-                raise ScenarioError(f"{key}.{sorted(bad)[0]}: unknown key for a set-point")
-            if not -3.0 <= rest["surge_speed_m_s"] <= 3.0:
-                raise ScenarioError(f"{key}.surge_speed_m_s: must be in [-3, 3]")
+                raise ScenarioError(f"{key}.{_name(sorted(bad)[0])}: unknown key for a set-point")
             cmd: RovCommand = RovSetpoint(
                 surge_speed_m_s=float(rest["surge_speed_m_s"]),
                 depth_m=float(rest.get("depth_m", 0.5)),
@@ -151,10 +154,9 @@ def _command(i: int, entry: object) -> ScriptedCommand:
             allowed = {"surge", "yaw", "sway", "depth_m"}
             bad = set(rest) - allowed
             if bad:
-                raise ScenarioError(f"{key}.{sorted(bad)[0]}: unknown key for a thrust command")
-            for k in ("surge", "yaw", "sway"):
-                if k in rest and not -1.0 <= rest[k] <= 1.0:
-                    raise ScenarioError(f"{key}.{k}: must be in [-1, 1]")
+                raise ScenarioError(
+                    f"{key}.{_name(sorted(bad)[0])}: unknown key for a thrust command"
+                )
             depth = rest.get("depth_m")
             cmd = RovThrust(
                 surge=float(rest["surge"]),
@@ -186,6 +188,15 @@ _TOP_SCALARS = {
 }
 
 
+_BARE_KEY = re.compile(r"[A-Za-z0-9_-]{1,64}")
+
+
+def _name(key: object) -> str:
+    """A TOML key as a message shows it: bare when it is a short plain name, else quoted and
+    cut (a key may hold a line break or 100 kB)."""
+    return key if isinstance(key, str) and _BARE_KEY.fullmatch(key) else shown(key)
+
+
 def scenario_from_dict(data: dict[str, Any], base: PlantScenario | None = None) -> PlantScenario:
     """Build a scenario from a parsed TOML document (tables as in :data:`_TABLES`)."""
     base = base if base is not None else PlantScenario()
@@ -196,7 +207,7 @@ def scenario_from_dict(data: dict[str, Any], base: PlantScenario | None = None) 
     if preset is not None:
         if preset not in ("section_3_3", "evaluation", "default"):
             raise ScenarioError(
-                f"preset: must be 'section_3_3', 'evaluation' or 'default', got {preset!r}"
+                f"preset: must be 'section_3_3', 'evaluation' or 'default', got {shown(preset)}"
             )
         if preset == "section_3_3":
             base = section_3_3()
@@ -214,7 +225,7 @@ def scenario_from_dict(data: dict[str, Any], base: PlantScenario | None = None) 
             for k, v in value.items():
                 if k not in _VSYSTEM_SCALARS:
                     raise ScenarioError(
-                        f"vsystem.{k}: unknown key (allowed: {', '.join(_VSYSTEM_SCALARS)})"
+                        f"vsystem.{_name(k)}: unknown key (allowed: {', '.join(_VSYSTEM_SCALARS)})"
                     )
                 vs_changes[k] = check_number(f"vsystem.{k}", v)
         elif key in ("motor", "feeder", "kinematic", "rov", "flex"):
@@ -243,18 +254,18 @@ def scenario_from_dict(data: dict[str, Any], base: PlantScenario | None = None) 
                 changes[key] = check_vec(key, value)
             elif isinstance(default, bool):
                 if not isinstance(value, bool):
-                    raise ScenarioError(f"{key}: expected true or false, got {value!r}")
+                    raise ScenarioError(f"{key}: expected true or false, got {shown(value)}")
                 changes[key] = value
             elif isinstance(default, str):
                 if not isinstance(value, str):
-                    raise ScenarioError(f"{key}: expected a string, got {value!r}")
+                    raise ScenarioError(f"{key}: expected a string, got {shown(value)}")
                 changes[key] = value
             elif key in ("constraint_iterations", "seed"):
                 changes[key] = int(check_number(key, value, integer=True))
             else:
                 changes[key] = check_number(key, value)
         else:
-            raise ScenarioError(f"{key}: unknown key")
+            raise ScenarioError(f"{_name(key)}: unknown key")
     if vs_changes:
         changes["vsystem"] = dataclasses.replace(vs, **vs_changes)
     try:
@@ -264,12 +275,19 @@ def scenario_from_dict(data: dict[str, Any], base: PlantScenario | None = None) 
 
 
 def load_scenario(path: str | Path) -> PlantScenario:
-    """Read a scenario TOML file. Errors (ScenarioError) name the key and the allowed range."""
+    """Read a scenario TOML file. Any bad file raises :class:`ScenarioError` whose message is
+    one line naming the file and the problem: unreadable, not UTF-8, not TOML, too big or
+    nested too deeply (``controller.tomlfile``), or the key and its allowed range."""
     p = Path(path)
     try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
+        data = parse_toml(p.read_bytes(), str(p))
     except OSError as exc:
         raise ScenarioError(f"{p}: cannot read ({exc.strerror})") from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{p}: not valid TOML ({exc})") from exc
-    return scenario_from_dict(data)
+    except TomlFileError as exc:
+        raise ScenarioError(str(exc)) from exc
+    except ValueError as exc:  # tomllib's own, e.g. an integer of more than 4300 digits
+        raise ScenarioError(f"{p}: not valid TOML: {' '.join(str(exc).split())}") from exc
+    try:
+        return scenario_from_dict(data)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{p}: {exc}") from exc
