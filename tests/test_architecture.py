@@ -152,7 +152,7 @@ def _runtime_nodes(tree: ast.AST) -> list[ast.AST]:
 
 def _string_imports(nodes: list[ast.AST]) -> list[tuple[str, int]]:
     """Names written as string constants in a file that calls ``importlib.import_module``
-    (e.g. a table of sub-command modules): each one that names a module is an import."""
+    (e.g. a table of sub-command modules): each one that is a module's name is an import."""
     calls = any(
         isinstance(n, ast.Call)
         and (
@@ -198,7 +198,8 @@ def import_edges(path: Path, modules: set[str], root: Path = ROOT) -> list[tuple
             for alias in node.names:
                 sub = f"{target}.{alias.name}"
                 raw.append((sub if sub in modules else target, node.lineno, how))
-    raw.extend((name, line, "by name") for name, line in _string_imports(nodes))
+    # by name: only a string that is exactly a module's name
+    raw.extend((name, line, "by name") for name, line in _string_imports(nodes) if name in modules)
     edges = []
     for name, line, how in raw:
         # the module itself, else the deepest project package above it (``import a.b.c``
@@ -335,6 +336,10 @@ def test_cycle_check_sees_function_level_relative_and_by_name_imports(tmp_path: 
             "hardware/sim/e.py": "import importlib\nM = ('hardware.sim.f',)\n"
             "def g():\n    return importlib.import_module(M[0])\n",
             "hardware/sim/f.py": "import hardware.sim.e\n",
+            # a string that is not a module's name is no import: no cycle
+            "hardware/sim/i.py": "import importlib\nDOC = 'hardware.sim.j.attr'\n"
+            "def g():\n    return importlib.import_module('json')\n",
+            "hardware/sim/j.py": "import hardware.sim.i\n",
             # TYPE_CHECKING only: no cycle
             "hardware/sim/g.py": "from typing import TYPE_CHECKING\nimport hardware.sim.h\n"
             "if TYPE_CHECKING:\n    pass\n",
