@@ -400,7 +400,7 @@ class PlantScenario:
     feeder: FeederParams = field(default_factory=FeederParams)
     motor: FeederMotorParams = field(default_factory=FeederMotorParams)
     kinematic: KinematicVehicleParams = field(default_factory=KinematicVehicleParams)
-    rov: RovParams | None = None  # None = its defaults (vehicle = "rov" only)
+    rov: RovParams | None = None  # the vehicle of vehicle = "rov"; None = its defaults
     flex: FlexSensorParams | None = None  # None = its defaults
     compliant: bool = True  # False: no V-system on the cable (mode fixed_no_compliant)
     vehicle: Literal["kinematic", "rov"] = "kinematic"
