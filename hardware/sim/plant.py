@@ -14,47 +14,42 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from controller.signals import FeederCommand, FlexSample, RovCommand, VehicleTelemetry
 from hardware.sim.feeder import FeederModel
+from hardware.sim.flex import FlexSensorModel
 from hardware.sim.kinematic import KinematicVehicle
-from hardware.sim.scenario import PlantScenario
+from hardware.sim.params import FlexSensorParams, PlantScenario, RovParams
+from hardware.sim.rov import RovModel
 from hardware.sim.tether import Tether
 from hardware.sim.vehicle import SimVehicle
 
-try:
-    from hardware.sim.flex import FlexSensorModel, FlexSensorParams
-except ImportError:  # pragma: no cover - plant works without the sensor model
-    FlexSensorModel = None  # type: ignore[assignment,misc]
-    FlexSensorParams = None  # type: ignore[assignment,misc]
-try:
-    from hardware.sim.rov import RovModel, RovParams
-except ImportError:  # pragma: no cover
-    RovModel = None  # type: ignore[assignment,misc]
-    RovParams = None  # type: ignore[assignment,misc]
+FloatArray = npt.NDArray[np.float64]
 
 
 @dataclass(frozen=True, slots=True)
 class PlantSnapshot:
-    """The full state at one instant, for the 3D view and the recordings (copies)."""
+    """The full state at one instant, for the 3D view and the recordings (copies). Satisfies
+    ``app.runtime.api.PlantView`` (tests/sim/test_plant_view.py checks it with mypy)."""
 
     t_s: float
-    nodes_m: np.ndarray  # (N, 3), node 0 at the feeder
-    buoys_m: np.ndarray | None  # (2, 3): B1 (station side), B2 (ROV side)
-    ballast_m: np.ndarray | None
-    rov_position_m: np.ndarray
+    nodes_m: FloatArray  # (N, 3), node 0 at the feeder
+    buoys_m: FloatArray | None  # (2, 3): B1 (station side), B2 (ROV side)
+    ballast_m: FloatArray | None
+    rov_position_m: FloatArray
     rov_yaw_rad: float
-    attachment_m: np.ndarray
-    feeder_position_m: np.ndarray
+    attachment_m: FloatArray
+    feeder_position_m: FloatArray
     true_gap_m: float | None
     bend_rad: float | None
     pull_n: float  # magnitude of the tether force on the ROV
-    pull_vector_n: np.ndarray
+    pull_vector_n: FloatArray
     feeder_tension_n: float
     deployed_length_m: float  # true (sum of rest lengths)
     line_speed_m_s: float
     encoder_ticks: int
-    current_m_s: np.ndarray
+    current_m_s: FloatArray
     thruster_power_w: float
     segment_length_error_max: float  # since the start
 
@@ -73,8 +68,6 @@ class Plant:
         self._end_mass_kg = 0.0
         self.vehicle: SimVehicle
         if s.vehicle == "rov":
-            if RovModel is None:
-                raise ValueError("vehicle: 'rov' needs hardware.sim.rov")
             self.vehicle = RovModel(s.rov if s.rov is not None else RovParams(), pos, s.rov_yaw_rad)
             rp = self.vehicle.params
             # the ROV's inertia along the tether (surge: mass + added mass)
@@ -117,8 +110,8 @@ class Plant:
             self.feeder.set_command(FeederCommand(pwm=0.0, enable=False, brake=False))
         elif s.feeder_initial == "pwm":
             self.feeder.set_command(FeederCommand(pwm=s.feeder_initial_pwm))
-        self.flex = None
-        if s.compliant and FlexSensorModel is not None:
+        self.flex: FlexSensorModel | None = None
+        if s.compliant:
             self.flex = FlexSensorModel(s.flex if s.flex is not None else FlexSensorParams(), rng)
         self._span_m = 0.110 if self.flex is None else float(self.flex.params.length_m)
         self._script = list(s.rov_script)
