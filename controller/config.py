@@ -1,8 +1,14 @@
 """Configuration of the feeder controller (Figure 14, Section 4.2): gains, limits, ages.
 
 One frozen :class:`ControllerConfig` holds everything the pure tick needs besides its inputs.
-Every field is checked at construction (``__post_init__``): NaN, inf and out-of-range values
-raise ``ValueError`` with a message that names the field (``"gains.gap_kp_1_s must be ..."``).
+Every field's bounds are declared ONCE, on the field, as annotated-types metadata
+(``Annotated[float, Interval(gt=0.0, le=50.0)]``): :func:`check_declared` reads them for the
+core (NaN, inf, wrong types and out-of-range values raise ``ValueError`` naming the field,
+``"gains.gap_kp_1_s must be > 0.0 (got -1.0)"``), pydantic reads the same metadata at the edges
+(REST, OpenAPI). Rules between fields (``limits.max_line_speed_m_s <= feeder.max_line_speed_m_s``)
+are written out in ``__post_init__`` / :meth:`ControllerConfig.validate`. The bounds are what
+the hardware can do; docs/control.md ("Bounds") gives each one's reason. Fields marked
+:data:`SET_BY_RIG` (the feeder, the loop rate) are facts of the rig, not tunables.
 ``to_dict()`` / ``from_dict()`` round-trip the whole tree through plain JSON types for
 persistence; ``from_dict`` rejects unknown keys and wrong types, missing keys take defaults.
 
@@ -14,11 +20,150 @@ and its integral in metres to PWM duty (``speed_ki_pwm_m``). Payout is positive.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
+import typing
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from types import MappingProxyType
+from typing import Annotated, Any, Literal
 
-from controller.params import FeederParams
+import annotated_types
+from annotated_types import Interval, doc
+
+from controller.params import (
+    ENCODER_COUNT_MAX,
+    LINE_ACCEL_MAX_M_S2,
+    LINE_SPEED_MAX_M_S,
+    RATE_HZ_RANGE,
+    TETHER_LENGTH_MAX_M,
+    FeederParams,
+    VSystemParams,
+)
+
+GAP_MAX_M = 2.0 * VSystemParams().arm_length_m  # the buoys are at most 2 ell apart (1.2 m)
+
+
+@dataclass(frozen=True, slots=True)
+class SetByRig:
+    """Field metadata: a fact of the rig (its file or the simulated scenario), not a tunable.
+    The edges refuse to change it ("set by the rig; edit the rig file")."""
+
+
+SET_BY_RIG = SetByRig()
+
+
+@dataclass(frozen=True, slots=True)
+class Bound:
+    """The declared bounds of one field, read from its annotated-types metadata."""
+
+    kind: type[Any]  # float, int or bool
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+    only: tuple[object, ...] = ()  # Literal[...]: the values allowed
+    why: str = ""  # annotated_types.doc(...): the reason, quoted in the message
+    set_by_rig: bool = False
+
+    def check(self, name: str, value: object) -> None:
+        """Raise ValueError naming ``name`` if ``value`` is outside the bounds."""
+        if self.kind is bool:
+            _check_bool(name, value)
+            if self.only and value not in self.only:
+                allowed = " or ".join(str(v).lower() for v in self.only)
+                why = f": {self.why}" if self.why else ""
+                raise ValueError(f"{name} must be {allowed}{why} (got {value!r})")
+        elif self.kind is int:
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise ValueError(f"{name} must be an integer (got {value!r})")
+            if self.lo is not None and value < self.lo:
+                raise ValueError(f"{name} must be >= {self.lo} (got {value})")
+            if self.hi is not None and value > self.hi:
+                raise ValueError(f"{name} must be <= {self.hi} (got {value})")
+        else:
+            lo = None if self.lo is None else float(self.lo)
+            hi = None if self.hi is None else float(self.hi)
+            _check_float(name, value, lo, hi, lo_open=self.lo_open, hi_open=self.hi_open)
+
+
+def _bound_of(hint: Any, metadata: tuple[Any, ...]) -> Bound:
+    kind: type[Any]
+    only: tuple[object, ...] = ()
+    if typing.get_origin(hint) is Literal:
+        only = typing.get_args(hint)
+        kind = bool
+    elif hint in (float, int, bool):
+        kind = hint
+    else:
+        raise TypeError(f"a configuration field must be float, int, bool or a Literal: {hint!r}")
+    b: dict[str, Any] = {}
+    items: list[Any] = []
+    for m in metadata:
+        items.extend(m if isinstance(m, annotated_types.GroupedMetadata) else [m])
+    for m in items:
+        if isinstance(m, annotated_types.Gt):
+            b.update(lo=m.gt, lo_open=True)
+        elif isinstance(m, annotated_types.Ge):
+            b.update(lo=m.ge, lo_open=False)
+        elif isinstance(m, annotated_types.Lt):
+            b.update(hi=m.lt, hi_open=True)
+        elif isinstance(m, annotated_types.Le):
+            b.update(hi=m.le, hi_open=False)
+        elif isinstance(m, annotated_types.DocInfo):
+            b.update(why=m.documentation)
+        elif isinstance(m, SetByRig):
+            b.update(set_by_rig=True)
+    return Bound(kind, only=only, **b)
+
+
+def declared_bounds(cls: type[Any]) -> Mapping[str, Bound]:
+    """Field name -> :class:`Bound` of a configuration dataclass (its sections excluded)."""
+    key: Any = cls  # a class is hashable; typeshed's type[Any] does not say so
+    return _declared_bounds(key)
+
+
+@functools.cache
+def _declared_bounds(cls: Any) -> Mapping[str, Bound]:  # read once per class
+    hints = typing.get_type_hints(cls, include_extras=True)
+    out: dict[str, Bound] = {}
+    for f in dataclasses.fields(cls):
+        hint, metadata = hints[f.name], ()
+        if typing.get_origin(hint) is Annotated:
+            hint, *rest = typing.get_args(hint)
+            metadata = tuple(rest)
+        if dataclasses.is_dataclass(hint):
+            continue
+        out[f.name] = _bound_of(hint, metadata)
+    return MappingProxyType(out)
+
+
+def bound_of(cls: type[Any], name: str) -> Bound:
+    """The declared bounds of ``cls.name``, e.g. ``bound_of(Limits, "max_length_m").hi``."""
+    return declared_bounds(cls)[name]
+
+
+def set_by_rig(cls: type[Any]) -> frozenset[str]:
+    """Names of the fields of ``cls`` (values or whole sections) marked :data:`SET_BY_RIG`."""
+    key: Any = cls
+    return _set_by_rig(key)
+
+
+@functools.cache
+def _set_by_rig(cls: Any) -> frozenset[str]:
+    hints = typing.get_type_hints(cls, include_extras=True)
+    return frozenset(
+        f.name
+        for f in dataclasses.fields(cls)
+        if typing.get_origin(hints[f.name]) is Annotated
+        and any(isinstance(m, SetByRig) for m in typing.get_args(hints[f.name])[1:])
+    )
+
+
+def check_declared(obj: object, prefix: str = "") -> None:
+    """Check every field of ``obj`` against its declared bounds (the first bad one raises)."""
+    for name, bound in declared_bounds(type(obj)).items():
+        bound.check(prefix + name, getattr(obj, name))
 
 
 def _check_float(
@@ -46,6 +191,15 @@ def _check_bool(name: str, value: object) -> None:
         raise ValueError(f"{name} must be true or false (got {value!r})")
 
 
+# Shorthands for bounds that many fields share (each still declared on its field).
+Gain = Annotated[float, Interval(ge=0.0, le=50.0)]
+PositiveGain = Annotated[float, Interval(gt=0.0, le=50.0)]
+FilterTau = Annotated[float, Interval(ge=0.0, le=10.0)]
+Gap = Annotated[float, Interval(gt=0.0, le=GAP_MAX_M)]
+Length = Annotated[float, Interval(ge=0.0, le=TETHER_LENGTH_MAX_M)]
+LineSpeed = Annotated[float, Interval(gt=0.0, le=LINE_SPEED_MAX_M_S)]
+
+
 @dataclass(frozen=True, slots=True)
 class Gains:
     """Loop gains of Figure 14 and of the comparison modes of Section 3.5."""
@@ -55,128 +209,112 @@ class Gains:
     # 3 1/s sits in the middle of the plateau measured in the plant (2.5-3.5: linear 0.89-0.90,
     # s_curve 0.90-0.93, complex 0.96-0.97 of the time within +-0.15 m); 5 1/s limit-cycles
     # while the ROV backs up (15 feeder reversals on linear instead of 3), 2 1/s lags.
-    gap_kp_1_s: float = 3.0
-    gap_feedforward: float = 0.0
+    gap_kp_1_s: PositiveGain = 3.0
+    gap_feedforward: Annotated[float, Interval(ge=0.0, le=2.0)] = 0.0
     # Length control mode: P on (target length - length) -> line speed.
-    length_kp_1_s: float = 1.0
+    length_kp_1_s: PositiveGain = 1.0
     # Approach gain for stops at a point (release end, length limits): v <= k * distance.
-    approach_kp_1_s: float = 1.5
+    approach_kp_1_s: PositiveGain = 1.5
     # Speed loop (PI with anti-windup on the bounded sum of errors).
-    speed_kp_pwm_s_m: float = 0.6
-    speed_ki_pwm_m: float = 4.0
-    speed_integral_bound_m: float = 0.3  # |sum(e * dt)| <= this (anti-windup)
-    speed_feedforward_pwm_s_m: float = 0.0  # optional PWM feed-forward of the target speed
-    pwm_filter_tau_s: float = 0.05  # low-pass on the bounded raw PWM
-    pwm_rate_limit_1_s: float = 5.0  # max |d pwm / dt| of the command (duty per second)
+    speed_kp_pwm_s_m: Annotated[float, Interval(ge=0.0, le=100.0)] = 0.6
+    speed_ki_pwm_m: Annotated[float, Interval(ge=0.0, le=1000.0)] = 4.0
+    # |sum(e * dt)| <= this (anti-windup)
+    speed_integral_bound_m: Annotated[float, Interval(ge=0.0, le=100.0)] = 0.3
+    # optional PWM feed-forward of the target speed
+    speed_feedforward_pwm_s_m: Annotated[float, Interval(ge=0.0, le=100.0)] = 0.0
+    pwm_filter_tau_s: FilterTau = 0.05  # low-pass on the bounded raw PWM
+    # max |d pwm / dt| of the command (duty per second)
+    pwm_rate_limit_1_s: Annotated[float, Interval(gt=0.0, le=1000.0)] = 5.0
     # (c) ROV-speed feed-forward: delivery speed = gain * ROV speed command.
-    rov_speed_gain: float = 1.0
+    rov_speed_gain: Annotated[float, Interval(ge=0.0, le=5.0)] = 1.0
     # (d) gap PD to a fixed target.
-    gap_pd_kp_1_s: float = 2.0
-    gap_pd_kd: float = 0.3  # (m/s of line speed) per (m/s of gap rate)
+    gap_pd_kp_1_s: Gain = 2.0
+    gap_pd_kd: Gain = 0.3  # (m/s of line speed) per (m/s of gap rate)
     # (e) hybrid: gap PD + P on the ROV speed command.
-    hybrid_gap_kp_1_s: float = 2.0
-    hybrid_gap_kd: float = 0.3
-    hybrid_speed_kp: float = 1.0
-    gap_rate_tau_s: float = 0.1  # low-pass on the gap derivative (D terms)
+    hybrid_gap_kp_1_s: Gain = 2.0
+    hybrid_gap_kd: Gain = 0.3
+    hybrid_speed_kp: Annotated[float, Interval(ge=0.0, le=5.0)] = 1.0
+    gap_rate_tau_s: FilterTau = 0.1  # low-pass on the gap derivative (D terms)
 
     def __post_init__(self) -> None:
-        p = "gains."
-        _check_float(p + "gap_kp_1_s", self.gap_kp_1_s, 0.0, 50.0, lo_open=True)
-        _check_float(p + "gap_feedforward", self.gap_feedforward, 0.0, 2.0)
-        _check_float(p + "length_kp_1_s", self.length_kp_1_s, 0.0, 50.0, lo_open=True)
-        _check_float(p + "approach_kp_1_s", self.approach_kp_1_s, 0.0, 50.0, lo_open=True)
-        _check_float(p + "speed_kp_pwm_s_m", self.speed_kp_pwm_s_m, 0.0, 100.0)
-        _check_float(p + "speed_ki_pwm_m", self.speed_ki_pwm_m, 0.0, 1000.0)
-        _check_float(p + "speed_integral_bound_m", self.speed_integral_bound_m, 0.0, 100.0)
-        _check_float(p + "speed_feedforward_pwm_s_m", self.speed_feedforward_pwm_s_m, 0.0, 100.0)
-        _check_float(p + "pwm_filter_tau_s", self.pwm_filter_tau_s, 0.0, 10.0)
-        _check_float(p + "pwm_rate_limit_1_s", self.pwm_rate_limit_1_s, 0.0, 1000.0, lo_open=True)
-        _check_float(p + "rov_speed_gain", self.rov_speed_gain, 0.0, 5.0)
-        _check_float(p + "gap_pd_kp_1_s", self.gap_pd_kp_1_s, 0.0, 50.0)
-        _check_float(p + "gap_pd_kd", self.gap_pd_kd, 0.0, 50.0)
-        _check_float(p + "hybrid_gap_kp_1_s", self.hybrid_gap_kp_1_s, 0.0, 50.0)
-        _check_float(p + "hybrid_gap_kd", self.hybrid_gap_kd, 0.0, 50.0)
-        _check_float(p + "hybrid_speed_kp", self.hybrid_speed_kp, 0.0, 5.0)
-        _check_float(p + "gap_rate_tau_s", self.gap_rate_tau_s, 0.0, 10.0)
+        check_declared(self, "gains.")
         if self.speed_kp_pwm_s_m == 0.0 and self.speed_ki_pwm_m == 0.0:
             raise ValueError("gains.speed_kp_pwm_s_m and gains.speed_ki_pwm_m cannot both be 0")
 
 
 @dataclass(frozen=True, slots=True)
 class Limits:
-    """Limits enforced in every mode (Section 4.2: "bounded to avoid exceeding the motor")."""
+    """Limits enforced in every mode (Section 4.2: "bounded to avoid exceeding the motor").
+    The rig bounds them further: speed and acceleration by the feeder's, the maximum length by
+    the tether on the feeder (:meth:`ControllerConfig.validate`)."""
 
-    min_length_m: float = 1.0
-    max_length_m: float = 25.0  # the experiments' tether (Section 4.1)
-    max_line_speed_m_s: float = 1.0  # <= feeder.max_line_speed_m_s
-    max_line_accel_m_s2: float = 1.5  # <= feeder.max_line_accel_m_s2
-    brake_speed_m_s: float = 0.02  # the brake engages only below this measured line speed
-    brake_after_s: float = 1.0  # ... or this long after the target speed reached zero
+    min_length_m: Length = 1.0
+    # the experiments' tether (Section 4.1); <= feeder.tether_length_m
+    max_length_m: Annotated[float, Interval(gt=0.0, le=TETHER_LENGTH_MAX_M)] = 25.0
+    max_line_speed_m_s: LineSpeed = 1.0  # <= feeder.max_line_speed_m_s
+    # <= feeder.max_line_accel_m_s2
+    max_line_accel_m_s2: Annotated[float, Interval(gt=0.0, le=LINE_ACCEL_MAX_M_S2)] = 1.5
+    # the brake engages only below this measured line speed ...
+    brake_speed_m_s: Annotated[float, Interval(gt=0.0, le=1.0)] = 0.02
+    # ... or this long after the target speed reached zero
+    brake_after_s: Annotated[float, Interval(ge=0.0, le=60.0)] = 1.0
 
     def __post_init__(self) -> None:
-        p = "limits."
-        _check_float(p + "min_length_m", self.min_length_m, 0.0)
-        _check_float(p + "max_length_m", self.max_length_m, 0.0, 10_000.0, lo_open=True)
+        check_declared(self, "limits.")
         if self.max_length_m <= self.min_length_m:
             raise ValueError(
                 f"limits.max_length_m ({self.max_length_m}) must be > limits.min_length_m "
                 f"({self.min_length_m})"
             )
-        _check_float(p + "max_line_speed_m_s", self.max_line_speed_m_s, 0.0, 20.0, lo_open=True)
-        _check_float(p + "max_line_accel_m_s2", self.max_line_accel_m_s2, 0.0, 100.0, lo_open=True)
-        _check_float(p + "brake_speed_m_s", self.brake_speed_m_s, 0.0, 1.0, lo_open=True)
-        _check_float(p + "brake_after_s", self.brake_after_s, 0.0, 60.0)
 
 
 @dataclass(frozen=True, slots=True)
 class Staleness:
-    """Maximum age of the newest sample of each input before the core calls it stale."""
+    """Maximum age of the newest sample of each input before the core calls it stale (and
+    holds the feeder, or falls back to a fixed gap target for the vehicle)."""
 
-    flex_max_age_s: float = 0.5
-    feeder_max_age_s: float = 0.3
-    vehicle_max_age_s: float = 3.0  # "MAVLink heartbeat lost for 3 s"
+    # the gap loop steers on the flex; 2 s at 0.5 m/s of ROV is 1 m, most of the V's 2 ell
+    flex_max_age_s: Annotated[float, Interval(gt=0.0, le=2.0)] = 0.5
+    # the length and the speed loop steer on the encoder; 1 s at full speed is 1.2 m unseen
+    feeder_max_age_s: Annotated[float, Interval(gt=0.0, le=1.0)] = 0.3
+    # "MAVLink heartbeat lost for 3 s"; only the gap target's input, never a motor hazard
+    vehicle_max_age_s: Annotated[float, Interval(gt=0.0, le=10.0)] = 3.0
 
     def __post_init__(self) -> None:
-        p = "staleness."
-        _check_float(p + "flex_max_age_s", self.flex_max_age_s, 0.0, 60.0, lo_open=True)
-        _check_float(p + "feeder_max_age_s", self.feeder_max_age_s, 0.0, 60.0, lo_open=True)
-        _check_float(p + "vehicle_max_age_s", self.vehicle_max_age_s, 0.0, 600.0, lo_open=True)
+        check_declared(self, "staleness.")
 
 
 @dataclass(frozen=True, slots=True)
 class GapTargets:
     """Gap targets: the fallback, the fixed PD target, the bounds of any target."""
 
-    fallback_gap_m: float = 0.7  # gap mode without vehicle speed (25 % thrust, Section 4.3)
-    gap_pd_target_m: float = 0.8  # (d) of Section 3.5
-    min_target_gap_m: float = 0.2
-    max_target_gap_m: float = 1.1
-    hybrid_taut_margin_m: float = 0.05  # (e): P part active when gap >= target + 5 cm ...
-    hybrid_slack_time_s: float = 1.0  # ... or below target for more than 1 s
+    # gap mode without vehicle speed (25 % thrust, Section 4.3)
+    fallback_gap_m: Gap = 0.7
+    gap_pd_target_m: Gap = 0.8  # (d) of Section 3.5
+    min_target_gap_m: Gap = 0.2
+    max_target_gap_m: Gap = 1.1
+    # (e): P part active when gap >= target + 5 cm ...
+    hybrid_taut_margin_m: Annotated[float, Interval(ge=0.0, le=1.0)] = 0.05
+    # ... or below target for more than 1 s
+    hybrid_slack_time_s: Annotated[float, Interval(ge=0.0, le=60.0)] = 1.0
     # Gap mode with the ROV still (|speed| < still_speed_m_s): pay out only when the gap is more
     # than still_payout_deadband_m above the target. A V-system at rest has no tension: paying
     # out cannot lower its gap, so a small positive gap error (sensor offset) would pay out
     # cable without end. 0 disables.
-    still_speed_m_s: float = 0.05
+    still_speed_m_s: Annotated[float, Interval(ge=0.0, le=1.0)] = 0.05
     # Gap mode: the model's target is low-pass filtered (reference shaping) so a step in the ROV
     # speed does not ask for a gap the V-system cannot reach at once. 0 disables.
-    target_tau_s: float = 1.5
-    still_payout_deadband_m: float = 0.15
+    target_tau_s: Annotated[float, Interval(ge=0.0, le=30.0)] = 1.5
+    still_payout_deadband_m: Annotated[float, Interval(ge=0.0, le=1.0)] = 0.15
 
     def __post_init__(self) -> None:
         p = "gap."
-        _check_float(p + "min_target_gap_m", self.min_target_gap_m, 0.0, 1.2, lo_open=True)
-        _check_float(p + "max_target_gap_m", self.max_target_gap_m, 0.0, 1.2, lo_open=True)
+        check_declared(self, p)
         if self.max_target_gap_m <= self.min_target_gap_m:
             raise ValueError("gap.max_target_gap_m must be > gap.min_target_gap_m")
         lo, hi = self.min_target_gap_m, self.max_target_gap_m
         _check_float(p + "fallback_gap_m", self.fallback_gap_m, lo, hi)
         _check_float(p + "gap_pd_target_m", self.gap_pd_target_m, lo, hi)
-        _check_float(p + "hybrid_taut_margin_m", self.hybrid_taut_margin_m, 0.0, 1.0)
-        _check_float(p + "hybrid_slack_time_s", self.hybrid_slack_time_s, 0.0, 60.0)
-        _check_float(p + "still_speed_m_s", self.still_speed_m_s, 0.0, 1.0)
-        _check_float(p + "target_tau_s", self.target_tau_s, 0.0, 30.0)
-        _check_float(p + "still_payout_deadband_m", self.still_payout_deadband_m, 0.0, 1.0)
 
 
 @dataclass(frozen=True, slots=True)
@@ -194,42 +332,37 @@ class ReleaseConfig:
     feeder already pays out or than the ROV moves away.
     """
 
-    length_m: float = 2.0  # auto-release length and the default of a bare SetMode(release)
-    speed_m_s: float = 0.3  # operator default; the auto-release's lowest speed
-    max_speed_m_s: float = 0.5  # operator release speeds are bounded to this
+    # auto-release length and the default of a bare SetMode(release)
+    length_m: Annotated[float, Interval(gt=0.0, le=TETHER_LENGTH_MAX_M)] = 2.0
+    speed_m_s: LineSpeed = 0.3  # operator default; the auto-release's lowest speed
+    max_speed_m_s: LineSpeed = 0.5  # operator release speeds are bounded to this
     auto_enabled: bool = True
-    stretched_gap_m: float = 1.15  # V-system at its limit: gap >= this (2 ell = 1.2 m) ...
-    stretched_margin_m: float = 0.1  # ... and >= target gap + this
-    stretched_time_s: float = 10.0
-    auto_speed_margin_m_s: float = 0.1  # auto-release speed above the line speed and the ROV's
-    done_speed_m_s: float = 0.005  # the release ends within 1 tick of its target, below this
+    stretched_gap_m: Gap = 1.15  # V-system at its limit: gap >= this (2 ell = 1.2 m) ...
+    # ... and >= target gap + this
+    stretched_margin_m: Annotated[float, Interval(ge=0.0, le=GAP_MAX_M)] = 0.1
+    stretched_time_s: Annotated[float, Interval(gt=0.0, le=3600.0)] = 10.0
+    # auto-release speed above the line speed and the ROV's
+    auto_speed_margin_m_s: Annotated[float, Interval(ge=0.0, le=LINE_SPEED_MAX_M_S)] = 0.1
+    # the release ends within 1 tick of its target, below this
+    done_speed_m_s: Annotated[float, Interval(gt=0.0, le=1.0)] = 0.005
 
     def __post_init__(self) -> None:
-        p = "release."
-        _check_float(p + "length_m", self.length_m, 0.0, 1000.0, lo_open=True)
-        _check_float(p + "max_speed_m_s", self.max_speed_m_s, 0.0, 20.0, lo_open=True)
-        _check_float(p + "speed_m_s", self.speed_m_s, 0.0, self.max_speed_m_s, lo_open=True)
-        _check_bool(p + "auto_enabled", self.auto_enabled)
-        _check_float(p + "stretched_gap_m", self.stretched_gap_m, 0.0, 1.2, lo_open=True)
-        _check_float(p + "stretched_margin_m", self.stretched_margin_m, 0.0, 1.2)
-        _check_float(p + "stretched_time_s", self.stretched_time_s, 0.0, 3600.0, lo_open=True)
-        _check_float(p + "auto_speed_margin_m_s", self.auto_speed_margin_m_s, 0.0, 20.0)
-        _check_float(p + "done_speed_m_s", self.done_speed_m_s, 0.0, 1.0, lo_open=True)
+        check_declared(self, "release.")
+        _check_float("release.speed_m_s", self.speed_m_s, hi=self.max_speed_m_s)
 
 
 @dataclass(frozen=True, slots=True)
 class StallConfig:
-    """Encoder stall: |PWM applied| >= pwm for time_s with no encoder tick -> motor off."""
+    """Encoder stall: |PWM applied| >= pwm for time_s with no encoder tick -> motor off.
+    Always on: a stalled motor is never powered, so neither a threshold near full PWM nor a
+    long delay may switch it off in all but name."""
 
-    enabled: bool = True
-    pwm: float = 0.3
-    time_s: float = 0.5
+    enabled: Annotated[Literal[True], doc("a stalled motor is never powered")] = True
+    pwm: Annotated[float, Interval(gt=0.0, le=0.5)] = 0.3
+    time_s: Annotated[float, Interval(gt=0.0, le=2.0)] = 0.5
 
     def __post_init__(self) -> None:
-        p = "stall."
-        _check_bool(p + "enabled", self.enabled)
-        _check_float(p + "pwm", self.pwm, 0.0, 1.0, lo_open=True)
-        _check_float(p + "time_s", self.time_s, 0.0, 60.0, lo_open=True)
+        check_declared(self, "stall.")
 
 
 @dataclass(frozen=True, slots=True)
@@ -239,27 +372,25 @@ class TensionConfig:
     positive when the motor drives payout. Only while the motor is powered."""
 
     enabled: bool = True
-    torque_constant_n_m_a: float = 0.12  # at the wheel, gearbox included
-    no_load_current_a: float = 0.15
-    friction_n: float = 0.03  # T_1c, the feeder's constant resistance (Section 3.3)
+    # at the wheel, gearbox included
+    torque_constant_n_m_a: Annotated[float, Interval(gt=0.0, le=100.0)] = 0.12
+    no_load_current_a: Annotated[float, Interval(ge=0.0, le=100.0)] = 0.15
+    # T_1c, the feeder's constant resistance (Section 3.3)
+    friction_n: Annotated[float, Interval(ge=0.0, le=1000.0)] = 0.03
 
     def __post_init__(self) -> None:
-        p = "tension."
-        _check_bool(p + "enabled", self.enabled)
-        _check_float(
-            p + "torque_constant_n_m_a", self.torque_constant_n_m_a, 0.0, 100.0, lo_open=True
-        )
-        _check_float(p + "no_load_current_a", self.no_load_current_a, 0.0, 100.0)
-        _check_float(p + "friction_n", self.friction_n, 0.0, 1000.0)
+        check_declared(self, "tension.")
 
 
 @dataclass(frozen=True, slots=True)
 class ControllerConfig:
     """Everything the feeder controller needs besides its inputs (Figure 14)."""
 
-    loop_hz: float = 25.0  # the paper's rate; the core derives dt from t_s, this is nominal
-    initial_length_m: float = 10.0  # deployed length at the first encoder sample
-    feeder: FeederParams = field(default_factory=FeederParams)
+    # the paper's rate; the core derives dt from t_s, this is nominal. At most the board's
+    # feedback rate: a faster loop would see no new encoder sample on some ticks.
+    loop_hz: Annotated[float, Interval(ge=RATE_HZ_RANGE[0], le=RATE_HZ_RANGE[1]), SET_BY_RIG] = 25.0
+    initial_length_m: Length = 10.0  # deployed length at the first encoder sample
+    feeder: Annotated[FeederParams, SET_BY_RIG] = field(default_factory=FeederParams)
     gains: Gains = field(default_factory=Gains)
     limits: Limits = field(default_factory=Limits)
     staleness: Staleness = field(default_factory=Staleness)
@@ -273,31 +404,22 @@ class ControllerConfig:
 
     def validate(self) -> None:
         """Raise ValueError naming the first bad field (called at construction)."""
-        _check_float("loop_hz", self.loop_hz, 1.0, 1000.0)
-        for name, typ in (
-            ("feeder", FeederParams),
-            ("gains", Gains),
-            ("limits", Limits),
-            ("staleness", Staleness),
-            ("gap", GapTargets),
-            ("release", ReleaseConfig),
-            ("stall", StallConfig),
-            ("tension", TensionConfig),
-        ):
-            if not isinstance(getattr(self, name), typ):
+        check_declared(self)
+        for name, typ in _SECTIONS.items():
+            section = getattr(self, name)
+            if not isinstance(section, typ):
                 raise ValueError(f"{name} must be a {typ.__name__}")
+            if name == "feeder":  # plain physical parameters (the plant uses them too)
+                check_declared(section, "feeder.")
+            else:  # the section's own checks again (a replaced field skips __init__)
+                section.__post_init__()
         f = self.feeder
-        _check_float("feeder.wheel_radius_m", f.wheel_radius_m, 0.0, 5.0, lo_open=True)
-        if (
-            isinstance(f.ticks_per_rev, bool)
-            or not isinstance(f.ticks_per_rev, int)
-            or f.ticks_per_rev < 1
-        ):
+        span_ticks = f.tether_length_m / f.metres_per_tick
+        if span_ticks > ENCODER_COUNT_MAX:
             raise ValueError(
-                f"feeder.ticks_per_rev must be an integer >= 1 (got {f.ticks_per_rev!r})"
+                f"feeder.tether_length_m ({f.tether_length_m} m) is {span_ticks:.3g} encoder "
+                f"ticks, more than the int32 count of the feeder protocol ({ENCODER_COUNT_MAX})"
             )
-        _check_float("feeder.max_line_speed_m_s", f.max_line_speed_m_s, 0.0, 20.0, lo_open=True)
-        _check_float("feeder.max_line_accel_m_s2", f.max_line_accel_m_s2, 0.0, 100.0, lo_open=True)
         lim = self.limits
         if lim.max_line_speed_m_s > f.max_line_speed_m_s:
             raise ValueError(
@@ -308,6 +430,11 @@ class ControllerConfig:
             raise ValueError(
                 f"limits.max_line_accel_m_s2 ({lim.max_line_accel_m_s2}) must be <= "
                 f"feeder.max_line_accel_m_s2 ({f.max_line_accel_m_s2})"
+            )
+        if lim.max_length_m > f.tether_length_m:
+            raise ValueError(
+                f"limits.max_length_m ({lim.max_length_m}) must be <= "
+                f"feeder.tether_length_m ({f.tether_length_m})"
             )
         _check_float("initial_length_m", self.initial_length_m, lim.min_length_m, lim.max_length_m)
         if self.release.max_speed_m_s > lim.max_line_speed_m_s:

@@ -24,8 +24,21 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Annotated
+
+from annotated_types import Interval
 
 GRAVITY_M_S2 = 9.81
+
+# What the feeder-board protocol can carry (docs/feeder-protocol.md); hardware/framing.py
+# imports these, the configuration's bounds are declared with them.
+TICKS_PER_REV_RANGE = (1, 1_000_000)  # TCCFG ticks_per_rev
+RATE_HZ_RANGE = (1, 200)  # TCCFG rate_hz: the board reports at most 200 times a second
+ENCODER_COUNT_MAX = 2**31 - 1  # TCFB encoder_ticks is an int32
+# What a small feeder can be; the tunable limits of controller/config.py are declared with them.
+LINE_SPEED_MAX_M_S = 5.0  # 3x the fastest small ROV (BlueROV2 about 1.5 m/s)
+LINE_ACCEL_MAX_M_S2 = 20.0  # no-load speed in >= 60 ms
+TETHER_LENGTH_MAX_M = 1000.0  # the longest tether a rig file or a scenario accepts
 
 
 @dataclass(frozen=True, slots=True)
@@ -105,16 +118,26 @@ class VSystemParams:
 @dataclass(frozen=True, slots=True)
 class FeederParams:
     """The surface feeder of Figure 14: a wheel of radius R driven by a DC motor, an encoder of
-    N ticks per revolution. The paper gives neither value; these are a small rig's."""
+    N ticks per revolution, the tether on it. The paper gives neither R nor N; these are a small
+    rig's. These are facts of the rig (its file or the simulated scenario), not tunables; the
+    bounds are what a real feeder can be (docs/control.md, "Bounds")."""
 
-    wheel_radius_m: float = 0.04  # R
-    ticks_per_rev: int = 2048  # N (512-line quadrature encoder, x4)
-    max_line_speed_m_s: float = 1.2  # no-load line speed at full PWM
-    max_line_accel_m_s2: float = 2.0
+    wheel_radius_m: Annotated[float, Interval(ge=0.005, le=0.5)] = 0.04  # R
+    # N (512-line quadrature encoder, x4)
+    ticks_per_rev: Annotated[
+        int, Interval(ge=TICKS_PER_REV_RANGE[0], le=TICKS_PER_REV_RANGE[1])
+    ] = 2048
+    # no-load line speed at full PWM
+    max_line_speed_m_s: Annotated[float, Interval(ge=0.01, le=LINE_SPEED_MAX_M_S)] = 1.2
+    max_line_accel_m_s2: Annotated[float, Interval(gt=0.0, le=LINE_ACCEL_MAX_M_S2)] = 2.0
     # the motor board's own limits (hardware/firmware/feeder_board: OVERCURRENT_MA,
-    # UNDERVOLTAGE_MV): feedback beyond them is implausible, not data
-    max_current_a: float = 8.0
-    min_supply_v: float = 10.5
+    # UNDERVOLTAGE_MV): feedback beyond them is implausible, not data. The TCFB frame carries
+    # at most +-100 A and 100 V.
+    max_current_a: Annotated[float, Interval(gt=0.0, le=100.0)] = 8.0
+    min_supply_v: Annotated[float, Interval(ge=0.0, le=100.0)] = 10.5
+    # the tether's usable length on the feeder: limits.max_length_m never exceeds it (the
+    # experiments' 25 m tether, Section 4.1)
+    tether_length_m: Annotated[float, Interval(gt=0.0, le=TETHER_LENGTH_MAX_M)] = 25.0
 
     @property
     def metres_per_tick(self) -> float:

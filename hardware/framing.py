@@ -16,14 +16,14 @@ import re
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 
+from controller.params import RATE_HZ_RANGE, TICKS_PER_REV_RANGE
+
 PROTOCOL_VERSION = 1
 MAX_FRAME_BYTES = 96  # longest legal line, '$' .. '\n' inclusive
 SEQ_MODULO = 65536  # sequence numbers are uint16 and wrap
 
 DEFAULT_WATCHDOG_MS = 250
 WATCHDOG_MS_RANGE = (50, 5000)
-TICKS_PER_REV_RANGE = (1, 1_000_000)
-RATE_HZ_RANGE = (1, 200)
 PWM_FULL_SCALE = 1000  # duty 1.0 == 1000 per-mille
 
 INT32_MIN = -(2**31)
