@@ -139,3 +139,53 @@ def test_bad_json_file(tmp_path: Path) -> None:
     p.write_text('{"name": "x", "steps": [}')
     with pytest.raises(MissionInvalid, match=r"m\.json: not JSON"):
         load_mission(p)
+
+
+def test_set_mode_release_is_refused() -> None:
+    """Only a release step starts a release (as REST's ModeIn sends it to POST /release)."""
+    errs = errors_of([{"action": "set_mode", "mode": "release"}])
+    assert errs == ["steps[0] (set_mode).mode: use a release step for a cable release"], errs
+
+
+def _constraints(schema: dict[str, object]) -> dict[str, object]:
+    """The numeric bounds of one property of a JSON schema (through an Optional's anyOf)."""
+    keys = ("minimum", "maximum", "exclusiveMinimum", "exclusiveMaximum", "type")
+    found = {k: schema[k] for k in keys if k in schema}
+    for alt in schema.get("anyOf", []):  # type: ignore[attr-defined]
+        if alt.get("type") != "null":
+            found.update({k: alt[k] for k in keys if k in alt})
+    return found
+
+
+@pytest.mark.parametrize(
+    ("step", "rest", "fields"),
+    [
+        ("SetModeStep", "ModeIn", ["target_length_m"]),
+        ("SetTargetsStep", "TargetsIn", ["gap_override_m", "target_length_m", "max_line_speed_m_s"]),
+        ("ReleaseStep", "ReleaseIn", ["length_m", "speed_m_s"]),
+    ],
+)
+def test_mission_steps_have_the_bounds_of_rest(step: str, rest: str, fields: list[str]) -> None:
+    from app.api import schemas
+    from app.missions import model
+
+    mission_props = getattr(model, step).model_json_schema()["properties"]
+    rest_props = getattr(schemas, rest).model_json_schema()["properties"]
+    for name in fields:
+        assert _constraints(mission_props[name]) == _constraints(rest_props[name]), name
+        assert _constraints(mission_props[name]).get("maximum") is not None, name
+
+
+@pytest.mark.parametrize(
+    "step",
+    [
+        {"action": "set_targets", "max_line_speed_m_s": 9.0},
+        {"action": "set_targets", "target_length_m": 5000.0},
+        {"action": "set_mode", "mode": "length", "target_length_m": 5000.0},
+        {"action": "release", "length_m": 2.0, "speed_m_s": 9.0},
+        {"action": "set_targets", "gap_override_m": 1.5},
+    ],
+)
+def test_values_rest_refuses_are_refused_in_a_mission(step: dict[str, object]) -> None:
+    errs = errors_of([step])
+    assert len(errs) == 1 and errs[0].startswith(f"steps[0] ({step['action']})."), errs
