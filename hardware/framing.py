@@ -16,7 +16,8 @@ import re
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 
-from controller.params import RATE_HZ_RANGE, TICKS_PER_REV_RANGE
+from controller.params import RATE_HZ_RANGE as RATE_HZ_RANGE  # re-exported: the protocol's
+from controller.params import TICKS_PER_REV_RANGE as TICKS_PER_REV_RANGE
 
 PROTOCOL_VERSION = 1
 MAX_FRAME_BYTES = 96  # longest legal line, '$' .. '\n' inclusive

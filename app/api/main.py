@@ -21,7 +21,6 @@ from typing import Any
 from fastapi import APIRouter, FastAPI
 from fastapi.responses import FileResponse
 from fastapi.staticfiles import StaticFiles
-from pydantic import ValidationError
 
 from app.api import errors
 from app.api.auth import AuditLog, ControlLease, Principal, Role, TokenAuthority
@@ -130,8 +129,8 @@ async def _apply_persisted_config(console: Console, config_type: Any) -> None:
     if data is None:
         return
     try:
-        config = config_routes.validate_config(config_type, data)
-    except ValidationError as exc:
+        config = config_routes.validate_config(config_type, data, console.runtime.config())
+    except ValueError as exc:  # the rules of PUT /config, one line
         log.warning("ignoring invalid persisted config (version %d): %s", version, exc)
         return
     result = await console.runtime.update_config(config)

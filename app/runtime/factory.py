@@ -120,7 +120,8 @@ def hardware_controller_for(rig: HardwareConfig) -> FeederController:
         base,
         loop_hz=rig.controller.loop_hz,
         initial_length_m=rig.controller.initial_length_m,
-        feeder=feeder_params(rig),
+        # the rig file's max_length_m is the tether's usable length: a fact of the feeder
+        feeder=dataclasses.replace(feeder_params(rig), tether_length_m=rig.controller.max_length_m),
         limits=dataclasses.replace(
             base.limits,
             min_length_m=rig.controller.min_length_m,

@@ -1,16 +1,47 @@
-"""GET/PUT /config: the controller's gains and limits, validated, applied between two ticks and
-persisted atomically with a version number (optimistic concurrency: a PUT names the version it
-edits and gets 409 when somebody else changed it first)."""
+"""GET/PUT/PATCH /config: the controller's gains and limits, validated, applied between two ticks
+and persisted atomically with a version number (optimistic concurrency: an edit names the
+version it starts from and gets 409 when somebody else changed it first).
 
-# no `from __future__ import annotations`: the body model is a local class FastAPI must see
-from typing import Any
+The body schema is generated from the core's dataclasses (controller/config.py): the same field
+types, so pydantic enforces, and OpenAPI shows, the bounds declared there once. The rules:
+
+* complete documents only: a PUT carries every field (no silent defaults); PATCH is an RFC 7396
+  merge patch onto the current configuration, and its result obeys the same rules;
+* strict types: ``"3"`` is not a number, ``2048.0`` is not an integer, ``true`` is not a number;
+* the facts of the rig (fields marked ``SET_BY_RIG``: the feeder, the loop rate) cannot change:
+  422 ``set by the rig; edit the rig file``;
+* then the core's own rules between fields (``ControllerConfig.__post_init__``).
+
+The persisted file is read back at start with the same rules (:func:`validate_config`).
+"""
+
+# no `from __future__ import annotations`: the body models are local classes FastAPI must see
+import dataclasses
+import typing
+from typing import Annotated, Any
 
 from fastapi import APIRouter
+from fastapi.exceptions import RequestValidationError
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, create_model
 
 from app.api.deps import ConsoleDep, OperatorDep, PrincipalDep
 from app.api.errors import CommandRefused, InvalidValue, TickTimeout
-from app.api.schemas import ConfigOut, ErrorOut, find_non_finite
+from app.api.schemas import ConfigOut, ErrorOut
+from controller.config import declared_bounds, set_by_rig
+
+RIG_FACT = "set by the rig; edit the rig file (or the simulated scenario)"
+_STRICT = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
+
+
+class ConfigRefused(ValueError):  # noqa: N818 - a refusal, like errors.CommandRefused
+    """A configuration document broke a rule; ``errors`` are pydantic-style dicts (``loc``
+    relative to the document, ``msg``, ``type``); ``str()`` is one line."""
+
+    def __init__(self, errors: list[dict[str, Any]]) -> None:
+        self.errors = errors
+        super().__init__(
+            "; ".join(f"{'.'.join(map(str, e['loc'])) or 'config'}: {e['msg']}" for e in errors)
+        )
 
 
 def config_dict(adapter: TypeAdapter[Any], config: Any) -> dict[str, Any]:
@@ -18,16 +49,139 @@ def config_dict(adapter: TypeAdapter[Any], config: Any) -> dict[str, Any]:
     return out if isinstance(out, dict) else {"value": out}
 
 
+def _split(hint: Any) -> tuple[Any, tuple[Any, ...]]:
+    if typing.get_origin(hint) is Annotated:
+        base, *meta = typing.get_args(hint)
+        return base, tuple(meta)
+    return hint, ()
+
+
+def document_model(cls: type[Any], *, rig_section: bool = False) -> type[BaseModel]:
+    """A strict pydantic model of the dataclass ``cls`` with every field required; each field
+    keeps the dataclass's own annotation, so its declared bounds are pydantic's."""
+    hints = typing.get_type_hints(cls, include_extras=True)
+    rig = set_by_rig(cls)
+    bounds = declared_bounds(cls)
+    fields: dict[str, Any] = {}
+    for f in dataclasses.fields(cls):
+        base, _ = _split(hints[f.name])
+        is_rig = rig_section or f.name in rig
+        if dataclasses.is_dataclass(base):
+            sub = document_model(typing.cast(type[Any], base), rig_section=is_rig)
+            fields[f.name] = (sub, Field(description=RIG_FACT if is_rig else None))
+            continue
+        why = bounds[f.name].why if f.name in bounds else ""
+        desc = "; ".join(x for x in (RIG_FACT if is_rig else "", why) if x) or None
+        fields[f.name] = (hints[f.name], Field(description=desc))
+    model: type[BaseModel] = create_model(
+        cls.__name__, __config__=_STRICT, __doc__=cls.__doc__, **fields
+    )
+    return model
+
+
+def _build(cls: type[Any], values: dict[str, Any]) -> Any:
+    """The dataclass tree of a validated document (the dataclasses check their own rules)."""
+    hints = typing.get_type_hints(cls, include_extras=True)
+    kwargs: dict[str, Any] = {}
+    for f in dataclasses.fields(cls):
+        base, _ = _split(hints[f.name])
+        v = values[f.name]
+        is_section = dataclasses.is_dataclass(base)
+        kwargs[f.name] = _build(typing.cast(type[Any], base), v) if is_section else v
+    return cls(**kwargs)
+
+
+def _rig_changes(cls: type[Any], new: Any, old: Any, prefix: tuple[str, ...] = ()) -> list[Any]:
+    out: list[dict[str, Any]] = []
+    rig = set_by_rig(cls)
+    for f in dataclasses.fields(cls):
+        a, b = getattr(new, f.name), getattr(old, f.name)
+        loc = (*prefix, f.name)
+        if dataclasses.is_dataclass(b):
+            if f.name in rig:
+                for g in dataclasses.fields(b):
+                    x, y = getattr(a, g.name), getattr(b, g.name)
+                    if x != y:
+                        msg = f"{RIG_FACT}: the rig has {y!r}, not {x!r}"
+                        out.append({"loc": (*loc, g.name), "msg": msg, "type": "set_by_rig"})
+            else:
+                out.extend(_rig_changes(type(b), a, b, loc))
+        elif f.name in rig and a != b:
+            msg = f"{RIG_FACT}: the rig has {b!r}, not {a!r}"
+            out.append({"loc": loc, "msg": msg, "type": "set_by_rig"})
+    return out
+
+
+class ConfigRules:
+    """Every rule a configuration document must pass, for one configuration class."""
+
+    def __init__(self, config_type: type[Any]) -> None:
+        self.config_type = config_type
+        self.model = document_model(config_type)
+
+    def parse(self, data: Any, rig: Any = None) -> Any:
+        """The configuration of a complete JSON document; ``rig`` (the running configuration)
+        supplies the facts of the rig. Raises :class:`ConfigRefused`."""
+        try:
+            doc = self.model.model_validate(data)
+        except ValidationError as exc:
+            raise ConfigRefused(
+                [{"loc": e["loc"], "msg": e["msg"], "type": e["type"]} for e in exc.errors()]
+            ) from None
+        values = doc.model_dump()
+        if rig is not None:
+            # compare the document's facts before the dataclasses run their own rules
+            changed = _rig_changes(self.config_type, doc, rig)
+            if changed:
+                raise ConfigRefused(changed)
+        try:
+            return _build(self.config_type, values)
+        except ValueError as exc:
+            raise ConfigRefused([{"loc": (), "msg": str(exc), "type": "value_error"}]) from None
+
+
+def merge_patch(target: Any, patch: Any) -> Any:
+    """RFC 7396 JSON merge patch: objects merge member by member, null removes, else replace."""
+    if not isinstance(patch, dict):
+        return patch
+    out = dict(target) if isinstance(target, dict) else {}
+    for key, value in patch.items():
+        if value is None:
+            out.pop(key, None)
+        else:
+            out[key] = merge_patch(out.get(key), value)
+    return out
+
+
+def _as_request_error(exc: ConfigRefused) -> RequestValidationError:
+    return RequestValidationError([{**e, "loc": ("body", "config", *e["loc"])} for e in exc.errors])
+
+
 def build_router(config_type: Any) -> APIRouter:
     """Routes typed by the core's configuration class (its fields become the schema)."""
     router = APIRouter(tags=["config"])
     adapter: TypeAdapter[Any] = TypeAdapter(config_type)
+    rules = ConfigRules(config_type)
+    version_field = (int, Field(ge=0, le=2**62, description="The version this edit starts from."))
     body_model: type[BaseModel] = create_model(
         "ConfigIn",
-        __config__=ConfigDict(extra="forbid"),
-        version=(int, Field(ge=0, le=2**62, description="The version this edit starts from.")),
-        config=(config_type, Field(description="The complete controller configuration.")),
+        __config__=_STRICT,
+        version=version_field,
+        config=(rules.model, Field(description="The complete controller configuration.")),
     )
+    patch_model: type[BaseModel] = create_model(
+        "ConfigPatchIn",
+        __config__=_STRICT,
+        version=version_field,
+        config=(
+            dict[str, Any],
+            Field(description="RFC 7396 merge patch of the fields to change."),
+        ),
+    )
+    answers: dict[int | str, dict[str, Any]] = {
+        409: {"model": ErrorOut, "description": "Version conflict or lease held"},
+        422: {"description": "Invalid configuration (field named)"},
+    }
 
     @router.get("/config", response_model=ConfigOut, summary="Controller gains and limits")
     def get_config(console: ConsoleDep, who: PrincipalDep) -> dict[str, Any]:
@@ -37,24 +191,10 @@ def build_router(config_type: Any) -> APIRouter:
             "config": config_dict(adapter, console.runtime.config()),
         }
 
-    @router.put(
-        "/config",
-        response_model=ConfigOut,
-        responses={
-            409: {"model": ErrorOut, "description": "Version conflict or lease held"},
-            422: {"description": "Invalid configuration (field named)"},
-        },
-        summary="Replace the configuration (applied between ticks, persisted)",
-    )
-    async def put_config(body: body_model, console: ConsoleDep, who: OperatorDep) -> dict[str, Any]:  # type: ignore[valid-type]
-        version: int = body.version  # type: ignore[attr-defined]
-        config = body.config  # type: ignore[attr-defined]
-        raw = config_dict(adapter, config)
-        bad = find_non_finite(raw)
-        audit_body = {"version": version}
-        if bad is not None:
-            console.audit.record(who, "config", audit_body, False, 422, f"non-finite at {bad}")
-            raise InvalidValue(("config", *bad), "must be a finite number")
+    async def apply(
+        console: Any, who: Any, version: int, audit_body: dict[str, Any], document: Any
+    ) -> dict[str, Any]:
+        """Lease, version, the rules, the core, then persist; every refusal audited."""
         store = console.config_store
         async with store.lock:
             try:
@@ -63,6 +203,14 @@ def build_router(config_type: Any) -> APIRouter:
             except Exception as exc:
                 console.audit.record(who, "config", audit_body, False, 409, str(exc))
                 raise
+            running = console.runtime.config()
+            if callable(document):  # a patch: merged onto the configuration now in force
+                document = document(config_dict(adapter, running))
+            try:
+                config = rules.parse(document, running)
+            except ConfigRefused as exc:
+                console.audit.record(who, "config", audit_body, False, 422, str(exc))
+                raise _as_request_error(exc) from None
             try:
                 result = await console.runtime.update_config(config)
             except TimeoutError:
@@ -78,12 +226,59 @@ def build_router(config_type: Any) -> APIRouter:
             console.audit.record(who, "config", {**audit_body, "config": as_dict}, True, 200)
             return {"version": store.version, "config": as_dict}
 
+    @router.put(
+        "/config",
+        response_model=ConfigOut,
+        responses=answers,
+        summary="Replace the configuration (complete document; applied between ticks, persisted)",
+    )
+    async def put_config(body: body_model, console: ConsoleDep, who: OperatorDep) -> dict[str, Any]:  # type: ignore[valid-type]
+        version: int = body.version  # type: ignore[attr-defined]
+        document = body.config.model_dump()  # type: ignore[attr-defined]
+        return await apply(console, who, version, {"version": version}, document)
+
+    @router.patch(
+        "/config",
+        response_model=ConfigOut,
+        responses=answers,
+        summary="Change some fields (RFC 7396 merge patch onto the current configuration)",
+        openapi_extra={
+            "requestBody": {
+                "content": {
+                    "application/merge-patch+json": {
+                        "schema": {"$ref": "#/components/schemas/ConfigPatchIn"}
+                    }
+                }
+            }
+        },
+    )
+    async def patch_config(
+        body: patch_model,  # type: ignore[valid-type]
+        console: ConsoleDep,
+        who: OperatorDep,
+    ) -> dict[str, Any]:
+        version: int = body.version  # type: ignore[attr-defined]
+        patch: dict[str, Any] = body.config  # type: ignore[attr-defined]
+        audit_body = {"version": version, "patch": patch}
+        return await apply(
+            console, who, version, audit_body, lambda current: merge_patch(current, patch)
+        )
+
     return router
 
 
-def validate_config(config_type: Any, data: dict[str, Any]) -> Any:
-    """A persisted configuration back into the core's type (ValidationError when stale)."""
-    return TypeAdapter(config_type).validate_python(data)
+def validate_config(config_type: Any, data: Any, rig: Any = None) -> Any:
+    """A persisted configuration back into the core's type, by the rules of PUT
+    (:class:`ConfigRefused`, a ValueError with a one-line message, when it breaks one)."""
+    return ConfigRules(config_type).parse(data, rig)
 
 
-__all__ = ["ValidationError", "build_router", "config_dict", "validate_config"]
+__all__ = [
+    "ConfigRefused",
+    "ConfigRules",
+    "ValidationError",
+    "build_router",
+    "config_dict",
+    "merge_patch",
+    "validate_config",
+]
