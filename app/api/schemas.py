@@ -1,8 +1,11 @@
 """Wire schemas of the console API (pydantic, at the edge only) and the snapshot -> JSON mapping.
 
-Bodies forbid unknown fields and non-finite numbers; every number is bounded. The bounds are
-static sanity limits (422); limits that depend on the state or the controller configuration
-(maximum deployed length, a stale sensor) are the core's to refuse (409 with its reason).
+Bodies forbid unknown fields and non-finite numbers; every number is bounded. The static bounds
+(422) are the ones declared on the controller's configuration (controller/config.py: the
+longest tether, the fastest feeder, the widest V-system), never a second copy of a number;
+limits that depend on the state or the configuration in force (maximum deployed length, the
+configured line-speed limit, a stale sensor) are the core's to refuse (409 with its reason).
+The bounded field types below are shared with the mission steps (app/missions/model.py).
 """
 
 from __future__ import annotations
@@ -15,17 +18,49 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from controller.commands import Mode
-from controller.params import FeederParams, VSystemParams
+from controller.config import GapTargets, Limits, ReleaseConfig, bound_of
 
-MAX_LINE_SPEED_M_S = FeederParams().max_line_speed_m_s
-MAX_GAP_M = 2.0 * VSystemParams().arm_length_m  # buoys at most 2 ell apart (V fully stretched)
-MAX_LENGTH_M = 1000.0
+
+def _declared_max(cls: type[Any], name: str) -> float:
+    hi = bound_of(cls, name).hi
+    if hi is None:  # pragma: no cover - every configuration field is bounded (tests/unit)
+        raise TypeError(f"{cls.__name__}.{name} declares no upper bound")
+    return float(hi)
+
+
+MAX_LINE_SPEED_M_S = _declared_max(Limits, "max_line_speed_m_s")  # the fastest feeder
+MAX_GAP_M = _declared_max(GapTargets, "max_target_gap_m")  # buoys at most 2 ell apart
+MAX_LENGTH_M = _declared_max(Limits, "max_length_m")  # the longest tether
+MAX_RELEASE_LENGTH_M = _declared_max(ReleaseConfig, "length_m")
+MAX_RELEASE_SPEED_M_S = _declared_max(ReleaseConfig, "max_speed_m_s")
+# the simulated ROV and water (sim only): sanity limits of the plant, shared with the missions
+MAX_SIM_SPEED_M_S = 1.0
+MAX_SIM_DEPTH_M = 50.0
+MAX_SIM_CURRENT_M_S = 2.0
 
 
 def _f(lo: float, hi: float, desc: str, *, gt: bool = False) -> Any:
     if gt:
         return Field(gt=lo, le=hi, allow_inf_nan=False, description=desc)
     return Field(ge=lo, le=hi, allow_inf_nan=False, description=desc)
+
+
+TargetLengthM = Annotated[float, _f(0.0, MAX_LENGTH_M, "Deployed length target, m.")]
+GapOverrideM = Annotated[
+    float, _f(0.0, MAX_GAP_M, "Fixed gap target instead of the model's, m.", gt=True)
+]
+LineSpeedLimitM_S = Annotated[
+    float, _f(0.0, MAX_LINE_SPEED_M_S, "Operator line-speed limit, m/s.", gt=True)
+]
+ReleaseLengthM = Annotated[float, _f(0.0, MAX_RELEASE_LENGTH_M, "Cable to pay out, m.", gt=True)]
+ReleaseSpeedM_S = Annotated[
+    float,
+    _f(0.0, MAX_RELEASE_SPEED_M_S, "Payout speed, m/s (at most release.max_speed_m_s).", gt=True),
+]
+SimSpeedM_S = Annotated[float, _f(-MAX_SIM_SPEED_M_S, MAX_SIM_SPEED_M_S, "Speed set-point, m/s.")]
+SimDepthM = Annotated[float, _f(0.0, MAX_SIM_DEPTH_M, "Depth set-point (positive down), m.")]
+Thrust = Annotated[float, _f(-1.0, 1.0, "Thrust, fraction of full.")]
+SimCurrentM_S = Annotated[float, _f(-MAX_SIM_CURRENT_M_S, MAX_SIM_CURRENT_M_S, "Current, m/s.")]
 
 
 class _In(BaseModel):
@@ -37,9 +72,7 @@ class _In(BaseModel):
 
 class ModeIn(_In):
     mode: Mode = Field(description="Feeder mode (gap, length, hold or a comparison mode).")
-    target_length_m: Annotated[
-        float | None, _f(0.0, MAX_LENGTH_M, "Length target for `length` mode, m.")
-    ] = None
+    target_length_m: TargetLengthM | None = Field(None, description="Target of `length` mode, m.")
 
     @model_validator(mode="after")
     def _release_via_endpoint(self) -> ModeIn:
@@ -51,17 +84,10 @@ class ModeIn(_In):
 
 
 class TargetsIn(_In):
-    gap_override_m: Annotated[
-        float | None, _f(0.0, MAX_GAP_M, "Fixed gap target instead of the model's, m.", gt=True)
-    ] = None
+    gap_override_m: GapOverrideM | None = None
     clear_gap_override: bool = Field(False, description="Return to the model's gap target.")
-    target_length_m: Annotated[
-        float | None, _f(0.0, MAX_LENGTH_M, "Deployed length target, m.")
-    ] = None
-    max_line_speed_m_s: Annotated[
-        float | None,
-        _f(0.0, MAX_LINE_SPEED_M_S, "Operator line-speed limit, m/s.", gt=True),
-    ] = None
+    target_length_m: TargetLengthM | None = None
+    max_line_speed_m_s: LineSpeedLimitM_S | None = None
 
     @model_validator(mode="after")
     def _something(self) -> TargetsIn:
@@ -78,24 +104,24 @@ class TargetsIn(_In):
 
 
 class ReleaseIn(_In):
-    length_m: float = _f(0.0, 50.0, "Cable to pay out, m.", gt=True)
-    speed_m_s: float = _f(0.0, MAX_LINE_SPEED_M_S, "Payout speed, m/s.", gt=True)
+    length_m: ReleaseLengthM
+    speed_m_s: ReleaseSpeedM_S
 
 
 class SetpointIn(_In):
     kind: Literal["setpoint"]
-    surge_speed_m_s: float = _f(-1.0, 1.0, "Forward speed set-point, m/s.")
-    depth_m: float = _f(0.0, 50.0, "Depth set-point (positive down), m.")
+    surge_speed_m_s: SimSpeedM_S = Field(description="Forward speed set-point, m/s.")
+    depth_m: SimDepthM
     yaw_rad: float = _f(-2 * math.pi, 2 * math.pi, "Heading set-point, rad.")
-    sway_speed_m_s: float = _f(-1.0, 1.0, "Lateral speed set-point, m/s.")
+    sway_speed_m_s: SimSpeedM_S = Field(description="Lateral speed set-point, m/s.")
 
 
 class ThrustIn(_In):
     kind: Literal["thrust"]
-    surge: float = _f(-1.0, 1.0, "Forward thrust, fraction of full.")
-    yaw: float = _f(-1.0, 1.0, "Yaw thrust, fraction of full.")
-    sway: float = _f(-1.0, 1.0, "Lateral thrust, fraction of full.")
-    depth_m: Annotated[float | None, _f(0.0, 50.0, "Held depth, m (None: free).")] = None
+    surge: Thrust = Field(description="Forward thrust, fraction of full.")
+    yaw: Thrust = Field(description="Yaw thrust, fraction of full.")
+    sway: Thrust = Field(description="Lateral thrust, fraction of full.")
+    depth_m: SimDepthM | None = Field(None, description="Held depth, m (None: free).")
 
 
 class TrajectoryIn(_In):
@@ -109,11 +135,9 @@ SimRovIn = Annotated[SetpointIn | ThrustIn | TrajectoryIn, Field(discriminator="
 
 
 class SimCurrentIn(_In):
-    current_m_s: tuple[
-        Annotated[float, _f(-2.0, 2.0, "x (east)")],
-        Annotated[float, _f(-2.0, 2.0, "y (north)")],
-        Annotated[float, _f(-2.0, 2.0, "z (up)")],
-    ] = Field(description="Uniform water current, m/s.")
+    current_m_s: tuple[SimCurrentM_S, SimCurrentM_S, SimCurrentM_S] = Field(
+        description="Uniform water current (x east, y north, z up), m/s."
+    )
 
 
 class LeaseIn(_In):

@@ -22,9 +22,21 @@ import re
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from app.api.schemas import (
+    GapOverrideM,
+    LineSpeedLimitM_S,
+    ReleaseLengthM,
+    ReleaseSpeedM_S,
+    SimCurrentM_S,
+    SimDepthM,
+    SimSpeedM_S,
+    TargetLengthM,
+    Thrust,
+)
 from controller.commands import Mode
+from controller.config import ReleaseConfig
 
 MAX_STEPS = 1000
 MAX_WAIT_S = 24 * 3600.0
@@ -38,22 +50,35 @@ class _Strict(BaseModel):
 Seconds = Annotated[float, Field(gt=0.0, le=MAX_WAIT_S, description="seconds")]
 
 
+# The steps that command the feeder take the bounds of the REST bodies (app/api/schemas.py),
+# which are the bounds declared on the controller's configuration.
+
+
 class SetModeStep(_Strict):
-    """Switch the feeder mode (controller.commands.Mode); LENGTH may carry its target."""
+    """Switch the feeder mode (controller.commands.Mode); LENGTH may carry its target. Never
+    RELEASE: only a ``release`` step starts a release (as REST's PUT /mode refuses it)."""
 
     action: Literal["set_mode"]
     mode: Mode
-    target_length_m: float | None = Field(default=None, gt=0.0, le=10_000.0)
+    target_length_m: TargetLengthM | None = None
+
+    @model_validator(mode="after")
+    def _release_via_its_step(self) -> SetModeStep:
+        if self.mode is Mode.RELEASE:
+            raise ValueError("mode: use a release step for a cable release")
+        if self.target_length_m is not None and self.mode is not Mode.LENGTH:
+            raise ValueError("target_length_m: only with mode 'length'")
+        return self
 
 
 class SetTargetsStep(_Strict):
     """Targets and limits (any subset)."""
 
     action: Literal["set_targets"]
-    gap_override_m: float | None = Field(default=None, gt=0.0, le=10.0)
+    gap_override_m: GapOverrideM | None = None
     clear_gap_override: bool = False
-    target_length_m: float | None = Field(default=None, gt=0.0, le=10_000.0)
-    max_line_speed_m_s: float | None = Field(default=None, gt=0.0, le=10.0)
+    target_length_m: TargetLengthM | None = None
+    max_line_speed_m_s: LineSpeedLimitM_S | None = None
 
     @model_validator(mode="after")
     def _something(self) -> SetTargetsStep:
@@ -127,8 +152,8 @@ class ReleaseStep(_Strict):
     """Pay out ``length_m`` at ``speed_m_s`` (RELEASE mode), then the previous mode resumes."""
 
     action: Literal["release"]
-    length_m: float = Field(gt=0.0, le=100.0)
-    speed_m_s: float = Field(default=0.3, gt=0.0, le=2.0)
+    length_m: ReleaseLengthM
+    speed_m_s: ReleaseSpeedM_S = ReleaseConfig().speed_m_s
     wait: bool = Field(default=True, description="wait until the length is paid out")
     timeout_s: Seconds | None = Field(default=None, description="default: 3 x length / speed + 5 s")
 
@@ -145,17 +170,21 @@ class HoldStep(_Strict):
 
 
 class RovSetpointIn(_Strict):
-    surge_speed_m_s: float = Field(ge=-2.0, le=2.0)
-    depth_m: float = Field(ge=0.0, le=300.0)
+    """The bounds of REST's SetpointIn (the heading in degrees: +-360 is its +-2 pi rad)."""
+
+    surge_speed_m_s: SimSpeedM_S
+    depth_m: SimDepthM
     yaw_deg: float = Field(default=0.0, ge=-360.0, le=360.0)
-    sway_speed_m_s: float = Field(default=0.0, ge=-2.0, le=2.0)
+    sway_speed_m_s: SimSpeedM_S = 0.0
 
 
 class RovThrustIn(_Strict):
-    surge: float = Field(ge=-1.0, le=1.0)
-    yaw: float = Field(default=0.0, ge=-1.0, le=1.0)
-    sway: float = Field(default=0.0, ge=-1.0, le=1.0)
-    depth_m: float | None = Field(default=None, ge=0.0, le=300.0)
+    """The bounds of REST's ThrustIn."""
+
+    surge: Thrust
+    yaw: Thrust = 0.0
+    sway: Thrust = 0.0
+    depth_m: SimDepthM | None = None
 
 
 class DriveRovStep(_Strict):
@@ -185,14 +214,7 @@ class SetCurrentStep(_Strict):
     """Simulation only: uniform water current, m/s in the plant frame."""
 
     action: Literal["set_current"]
-    current_m_s: tuple[float, float, float]
-
-    @field_validator("current_m_s")
-    @classmethod
-    def _bounded(cls, v: tuple[float, float, float]) -> tuple[float, float, float]:
-        if any(abs(c) > 3.0 for c in v):
-            raise ValueError("each component must be within [-3, 3] m/s")
-        return v
+    current_m_s: tuple[SimCurrentM_S, SimCurrentM_S, SimCurrentM_S]
 
 
 Step = Annotated[

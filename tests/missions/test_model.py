@@ -161,7 +161,11 @@ def _constraints(schema: dict[str, object]) -> dict[str, object]:
     ("step", "rest", "fields"),
     [
         ("SetModeStep", "ModeIn", ["target_length_m"]),
-        ("SetTargetsStep", "TargetsIn", ["gap_override_m", "target_length_m", "max_line_speed_m_s"]),
+        (
+            "SetTargetsStep",
+            "TargetsIn",
+            ["gap_override_m", "target_length_m", "max_line_speed_m_s"],
+        ),
         ("ReleaseStep", "ReleaseIn", ["length_m", "speed_m_s"]),
     ],
 )
