@@ -203,3 +203,45 @@ def test_defaults_and_the_evaluation_configs_are_valid() -> None:
     replace(CFG, loop_hz=200.0).validate()
     with_feeder(wheel_radius_m=0.02, ticks_per_rev=100).validate()  # tests/sim/test_plant.py
     with_feeder(ticks_per_rev=4096, wheel_radius_m=0.05).validate()  # tests/hardware rig
+
+
+def _interval(b: Any) -> str:
+    if b.kind is bool:
+        return "true" if b.only == (True,) else "true/false"
+
+    def g(x: float) -> str:
+        return str(x) if isinstance(x, int) else f"{x:g}"
+
+    return f"{'(' if b.lo_open else '['}{g(b.lo)}, {g(b.hi)}{')' if b.hi_open else ']'}"
+
+
+def test_the_bounds_table_of_the_docs_is_the_declarations() -> None:
+    """docs/control.md "Bounds" lists every declared field once, with its declared bound, and
+    marks exactly the rig's facts."""
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[2] / "docs" / "control.md").read_text("utf-8")
+    table = text.split("## Bounds", 1)[1].split("\n## ", 1)[0]
+    declared: dict[str, Any] = dict(config_module.declared_bounds(ControllerConfig))
+    rig = {n for n in config_module.set_by_rig(ControllerConfig) if n not in SECTIONS}
+    for section, cls in SECTIONS.items():
+        declared |= {f"{section}.{n}": b for n, b in config_module.declared_bounds(cls).items()}
+        if section in config_module.set_by_rig(ControllerConfig):
+            rig |= {f"{section}.{n}" for n in config_module.declared_bounds(cls)}
+    seen: dict[str, str] = {}
+    marked: set[str] = set()
+    for line in table.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) != 3 or not cells[0].startswith("`"):
+            continue
+        names = re.findall(r"`([a-z_.0-9]+)`", cells[0])
+        for name in names:
+            assert name not in seen, f"{name} twice"
+            seen[name] = cells[1]
+            if "**rig**" in cells[0]:
+                marked.add(name)
+    assert set(seen) == set(declared)
+    for name, cell in seen.items():
+        assert cell.startswith(_interval(declared[name])), (name, cell, _interval(declared[name]))
+    assert marked == rig
