@@ -18,7 +18,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from app.cli import evaluate
+from app.evaluation.cases import TRAJECTORY_NAMES, cases_for
+from app.evaluation.pipeline import evaluate
 
 TARGET_S = 60.0
 
@@ -30,9 +31,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
         out = args.out if args.out is not None else Path(tmp)
-        cases = evaluate.plan(list(evaluate.TRAJECTORY_NAMES), None)
+        cases = cases_for(TRAJECTORY_NAMES)
         t0 = time.perf_counter()
-        result = evaluate.evaluate(out, cases, jobs=args.jobs, progress=False)
+        result = evaluate(out, cases, jobs=args.jobs, progress=False)
         wall = time.perf_counter() - t0
     serial = sum(result["meta"]["run_wall_s"].values())
     slowest = max(result["meta"]["run_wall_s"].items(), key=lambda kv: kv[1])

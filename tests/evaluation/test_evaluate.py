@@ -10,20 +10,21 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from app.cli import evaluate as ev
+from app.cli.evaluate import plan
 from app.cli.main import UsageError, main
+from app.evaluation import claims, pipeline, scores
 
 
 def test_default_plan_and_names() -> None:
-    cases = ev.plan(["complex", "linear", "s_curve"], None)
+    cases = plan(["complex", "linear", "s_curve"], None)
     assert ("complex", "hybrid") in cases and ("linear", "passive_taut") in cases
     assert ("linear", "hybrid") not in cases  # simulation modes on the simulated trajectory
     assert sum(1 for _t, m in cases if m == "gap") == 3  # gap everywhere
-    assert ev.plan(["linear"], ["gap,hold"]) == [("linear", "gap"), ("linear", "hold")]
+    assert plan(["linear"], ["gap,hold"]) == [("linear", "gap"), ("linear", "hold")]
     with pytest.raises(UsageError, match="--trajectories"):
-        ev.plan(["circle"], None)
+        plan(["circle"], None)
     with pytest.raises(UsageError, match="--modes"):
-        ev.plan(["linear"], ["turbo"])
+        plan(["linear"], ["turbo"])
 
 
 def test_bad_jobs_is_a_usage_error(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
@@ -63,16 +64,16 @@ def test_conclusions_follow_the_numbers() -> None:
             ),
         },
     }
-    c = {x.claim.split(" ")[0]: x for x in ev.conclusions(runs)}
-    assert [x.holds for x in ev.conclusions(runs)] == [True, True, True, True]
+    c = {x.claim.split(" ")[0]: x for x in claims.conclusions(runs)}
+    assert [x.holds for x in claims.conclusions(runs)] == [True, True, True, True]
     assert "gap_pd" in c["Gap"].evidence
     # flip the numbers: each verdict must follow
     runs["complex"]["rov_speed"]["gap_mean_error_m"] = -0.015
     runs["linear"]["gap"]["path_deviation_rms_m"] = 0.9
     runs["complex"]["passive"]["gap_rms_error_m"] = 0.01
     runs["linear"]["passive_taut"].update(gap_min_m=0.6, gap_max_m=0.8)
-    assert [x.holds for x in ev.conclusions(runs)] == [False, False, False, False]
-    assert ev.conclusions({})[1].holds is None
+    assert [x.holds for x in claims.conclusions(runs)] == [False, False, False, False]
+    assert claims.conclusions({})[1].holds is None
 
 
 def test_case_metrics_on_a_synthetic_run() -> None:
@@ -106,7 +107,7 @@ def test_case_metrics_on_a_synthetic_run() -> None:
         "yaw_rad": np.zeros(n),
         "vertical_thrust_n": np.full(n, 0.5),
     }
-    out = ev.case_metrics(run, ref)
+    out = scores.case_metrics(run, ref)
     assert out["gap_rms_error_m"] == pytest.approx(0.1)
     assert out["gap_in_band_fraction"] == 1.0
     assert out["gap_sensor_rms_error_m"] == pytest.approx(0.1)
@@ -118,7 +119,7 @@ def test_case_metrics_on_a_synthetic_run() -> None:
 
 
 def test_short_evaluation_end_to_end(tmp_path: Path) -> None:
-    result = ev.evaluate(
+    result = pipeline.evaluate(
         tmp_path, [("linear", "gap"), ("linear", "passive_taut")], jobs=1, progress=False
     )
     doc = json.loads((tmp_path / "report.json").read_text())

@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from app.cli.evaluate import _scenario_changes
+from app.evaluation.cases import scenario_changes as _scenario_changes
 from app.runtime.clock import LockstepClock
 from app.runtime.factory import build_sim_runtime, default_scenario
 from app.runtime.runtime import Runtime
