@@ -1,24 +1,25 @@
-"""`tetherctl design`: size the V-system and print the steady-state model of Section 2."""
+"""`tetherctl design`: size the V-system and print the steady-state model of Section 2.
+
+The flags become :class:`app.evaluation.design.DesignInputs`; the report is
+:func:`app.evaluation.design.design_report` (``--json`` prints it), the figure
+:func:`app.plotting.design_figure`."""
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import math
 import os
 import sys
-from typing import Any, NoReturn
+from typing import TYPE_CHECKING, Any, NoReturn
 
 from app.cli.main import UsageError
-from controller import vsystem as vs
-from controller import vsystem_dynamics as vd
-from controller.params import VSystemParams
+
+if TYPE_CHECKING:
+    from app.evaluation.design import DesignInputs
 
 DEFAULT_SPEEDS = "0,0.1,0.2,0.3,0.4,0.5,0.6,0.7,0.8"
-FIGURE5_T1C_N = (0.0, 0.01, 0.03, 0.05, 0.1)
 MAX_SPEED_M_S = 3.0
-ADDED_MASS_SPHERE = 0.5
 
 # flag -> (dest, help); every one is a float parsed by _number() so errors name the flag.
 _FLOAT_FLAGS: tuple[tuple[str, str, str], ...] = (
@@ -118,19 +119,15 @@ def _speeds(text: str) -> list[float]:
     return out
 
 
-@dataclasses.dataclass(frozen=True)
-class DesignInputs:
-    params: VSystemParams
-    volume_choice: str
-    speeds_m_s: list[float]
-    regime: vs.DragRegime
-    design_speed_m_s: float
-    criteria: vd.ValidityCriteria
-    added_mass: float
-
-
 def parse_inputs(args: argparse.Namespace) -> DesignInputs:
     """Every flag to model parameters; raise UsageError naming the flag on a bad value."""
+    import dataclasses
+
+    from app.evaluation.design import ADDED_MASS_SPHERE, DesignInputs
+    from controller import vsystem as vs
+    from controller import vsystem_dynamics as vd
+    from controller.params import VSystemParams
+
     vals: dict[str, float] = {}
     for flag, dest, _ in _FLOAT_FLAGS:
         raw = getattr(args, dest)
@@ -228,76 +225,7 @@ def parse_inputs(args: argparse.Namespace) -> DesignInputs:
     )
 
 
-# -------------------------------------------------------------------------------- report
-
-
-def design_report(inputs: DesignInputs) -> dict[str, Any]:
-    """The whole design as plain JSON-able values (SI units)."""
-    p = inputs.params
-    regime = inputs.regime
-    states = vs.solve_steady_states(p, inputs.speeds_m_s, regime=regime)
-    rest = vs.solve_steady_state(p, 0.0, regime=regime)
-    d_design = vd.turbulent_damping_n_s_m(p, inputs.criteria.speed_sum_m_s)
-    verdict = vd.validity_verdict(p, inputs.criteria)
-    ca = inputs.added_mass
-    vdes = inputs.design_speed_m_s
-    rows = []
-    for s in states:
-        rows.append(
-            {
-                "speed_m_s": s.speed_m_s,
-                "gap_numeric_m": s.gap_m,
-                "gap_linear_m": vs.linear_gap_m(p, s.speed_m_s, regime),
-                "rov_pull_n": s.rov_pull_n,
-                "rov_pull_eq12_n": s.rov_pull_eq12_n,
-                "station_tension_n": s.station_tension_n,
-                "theta1_rad": s.theta1_rad,
-                "theta2_rad": s.theta2_rad,
-                "converged": s.converged,
-                "residual_n_m": s.residual_n_m,
-                "method": s.method,
-            }
-        )
-    return {
-        "parameters": dataclasses.asdict(p),
-        "drag_regime": regime.value,
-        "buoy_volume_choice": inputs.volume_choice,
-        "buoy_volume_m3": vs.buoy_volume_m3(p),
-        "buoy_mass_kg": vd.buoy_mass_kg(p),
-        "buoy_net_buoyancy_n": vs.buoy_net_buoyancy_n(p),
-        "ballast_volume_m3": p.ballast.volume_m3,
-        "ballast_density_kg_m3": p.ballast.density_kg_m3,
-        "ballast_net_weight_n": vs.ballast_net_weight_n(p),
-        "vsystem_net_buoyancy_n": vs.vsystem_net_buoyancy_n(p),
-        "buoy_volume_options": [dataclasses.asdict(o) for o in vs.buoy_volume_options(p)],
-        "design_speed_m_s": vdes,
-        "reynolds_buoy": vs.reynolds_number(vdes, p.buoy.characteristic_length_m, p.water),
-        "reynolds_ballast": vs.reynolds_number(vdes, p.ballast.diameter_m, p.water),
-        "rest_gap_m": vs.rest_gap_m(p),
-        "rest_gap_numeric_m": rest.gap_m,
-        "rest_gap_converged": rest.converged,
-        "stiffness_e_n": vd.stiffness_e_n(p),
-        "natural_frequency_rad_s": vd.natural_frequency_rad_s(p),
-        "natural_frequency_added_mass_rad_s": vd.natural_frequency_rad_s(p, ca),
-        "added_mass_coefficient": ca,
-        "damping_ratio": verdict.damping_ratio,
-        "damping_ratio_added_mass": vd.damping_ratio(p, d_design, ca),
-        "damping_ratio_at_design_speed": vd.damping_ratio(
-            p, vd.turbulent_damping_n_s_m(p, 2.0 * vdes)
-        ),
-        "damping_ratio_laminar": vd.damping_ratio(p, vd.laminar_damping_n_s_m(p)),
-        "validity": {
-            "d_min_m": inputs.criteria.d_min_m,
-            "d_max_m": inputs.criteria.d_max_m,
-            "xi_threshold": inputs.criteria.xi_threshold,
-            "speed_sum_m_s": inputs.criteria.speed_sum_m_s,
-            "rest_gap_ok": verdict.rest_gap_ok,
-            "damping_ok": verdict.damping_ok,
-            "min_speed_sum_m_s": verdict.min_speed_sum_m_s,
-        },
-        "in_validity_zone": verdict.inside,
-        "gap_vs_speed": rows,
-    }
+# -------------------------------------------------------------------------------- text
 
 
 def _signed(x: float) -> str:
@@ -367,77 +295,17 @@ def _text(report: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-# -------------------------------------------------------------------------------- plot
-
-
-def plot_design(inputs: DesignInputs, path: str) -> None:
-    """Figure 5 family (gap vs speed for T1c in {0, 0.01, 0.03, 0.05, 0.1} N) and the validity
-    zone of eqs. 26-28 over (ell, V_buoy)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import numpy as np
-
-    p = inputs.params
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 5))
-    speeds = [0.01 * i for i in range(121)]
-    for t1c in FIGURE5_T1C_N:
-        q = dataclasses.replace(p, t1c_n=t1c)
-        gaps = [s.gap_m for s in vs.solve_steady_states(q, speeds, regime=inputs.regime)]
-        ax1.plot(speeds, gaps, label=f"T1c = {t1c:g} N")
-    ax1.axhline(2 * p.arm_length_m, color="grey", ls=":", label="2 ell")
-    ax1.set_xlabel("ROV speed (m/s)")
-    ax1.set_ylabel("gap between buoys (m)")
-    ax1.set_title("Steady-state gap (eqs. 13-14), cf. Figure 5")
-    ax1.grid(True, alpha=0.3)
-    ax1.legend(loc="lower right")
-
-    ells = np.linspace(0.2, 1.5, 53)
-    vols = np.linspace(2e-6, 1e-4, 50)
-    zone = vd.validity_zone(p, ells.tolist(), vols.tolist(), inputs.criteria)
-    gap = np.array(zone.rest_gap_m).T
-    vmin = np.array(zone.min_speed_sum_m_s).T
-    inside = np.array(zone.inside, dtype=float).T
-    x, y = np.meshgrid(ells, vols * 1e6)
-    c = inputs.criteria
-    ax2.contourf(
-        x,
-        y,
-        ((gap > c.d_min_m) & (gap < c.d_max_m)).astype(float),
-        levels=[0.5, 1.5],
-        colors=["#cde"],
-        alpha=0.8,
-    )
-    if inside.any():
-        ax2.contourf(x, y, inside, levels=[0.5, 1.5], colors=["#6a6"], alpha=0.8)
-    cs = ax2.contour(x, y, vmin, levels=[0.1, 0.3, 0.5, 1.0, 1.5], colors="k", linewidths=0.8)
-    ax2.clabel(cs, fmt="%.1f")
-    ax2.contour(x, y, gap, levels=[c.d_min_m, c.d_max_m], colors="b", linestyles="--")
-    ax2.plot([p.arm_length_m], [vs.buoy_volume_m3(p) * 1e6], "r*", ms=12, label="design")
-    ax2.set_xlabel("ell (m)")
-    ax2.set_ylabel("V_buoy (cm^3)")
-    status = "" if zone.any_inside else " (empty here)"
-    ax2.set_title(
-        f"Validity zone (eqs. 26-28) at T1c = {p.t1c_n:g} N\n"
-        f"blue: {c.d_min_m:g} < d_rest < {c.d_max_m:g} m (eq. 28); lines: eq. 27 minimum v_s "
-        f"(m/s)\ngreen: also xi > {c.xi_threshold:g} at v_s = {c.speed_sum_m_s:g} m/s{status}",
-        fontsize=9,
-    )
-    ax2.legend(loc="upper right")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
 # -------------------------------------------------------------------------------- run
 
 
 def run(args: argparse.Namespace) -> int:
+    from app.evaluation.design import design_figure_data, design_report
+    from app.plotting import design_figure
+
     inputs = parse_inputs(args)
     report = design_report(inputs)
     if args.plot is not None:
-        plot_design(inputs, str(args.plot))
+        design_figure(str(args.plot), design_figure_data(inputs))
         report["plot"] = str(args.plot)
     if args.json:
         print(json.dumps(report, allow_nan=False))
