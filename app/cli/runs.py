@@ -121,59 +121,18 @@ def _export(args: argparse.Namespace) -> int:
 
 
 def plot_run(store: Any, run_id: int, out: Path, t0: float | None, t1: float | None) -> int:
-    """Gap with target, feeder speed with command, deployed length (shared time axis)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    """The run's figure (:func:`app.plotting.run_figure`) over [t0, t1]; the number of ticks."""
+    from app.plotting import run_figure
 
     info = store.get_run(run_id)
     cols = ("t_s", "gap_m", "target_gap_m", "true_gap_m", "line_speed_m_s",
             "target_line_speed_m_s", "length_m", "mode")  # fmt: skip
-    d = store.ticks(run_id, t0, t1, columns=cols)
-    if not d["t_s"]:
+    ticks = store.ticks(run_id, t0, t1, columns=cols)
+    if not ticks["t_s"]:
         raise UsageError("RUN: no ticks in that time range")
-    start = d["t_s"][0]
-    t = [x - start for x in d["t_s"]]
-
-    def series(name: str) -> list[float]:
-        return [math.nan if v is None else float(v) for v in d[name]]
-
-    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
-    ax = axes[0]
-    ax.plot(t, series("gap_m"), label="gap (flex)", color="tab:blue")
-    ax.plot(t, series("target_gap_m"), "--", label="target gap", color="tab:orange")
-    if any(v is not None for v in d["true_gap_m"]):
-        ax.plot(t, series("true_gap_m"), ":", label="true gap (sim)", color="tab:gray")
-    ax.set_ylabel("gap (m)")
-    ax.legend(loc="best", fontsize=8)
-    ax.grid(True, alpha=0.3)
-    ax = axes[1]
-    ax.plot(t, series("line_speed_m_s"), label="feeder line speed", color="tab:green")
-    ax.plot(t, series("target_line_speed_m_s"), "--", label="commanded", color="tab:red")
-    ax.axhline(0.0, color="k", lw=0.5)
-    ax.set_ylabel("speed (m/s)\npayout +")
-    ax.legend(loc="best", fontsize=8)
-    ax.grid(True, alpha=0.3)
-    ax = axes[2]
-    ax.plot(t, series("length_m"), color="tab:purple")
-    ax.set_ylabel("deployed length (m)")
-    ax.set_xlabel("time (s)")
-    ax.grid(True, alpha=0.3)
-    # mission steps and operator commands as thin vertical marks on every panel
-    for ev in store.events(run_id, t0, t1):
-        if ev["t_s"] is None or ev["kind"] not in ("mission.step", "command"):
-            continue
-        colour = "tab:olive" if ev["kind"] == "mission.step" else "tab:brown"
-        for a in axes:
-            a.axvline(ev["t_s"] - start, color=colour, lw=0.6, alpha=0.5)
-    fig.suptitle(
-        f"tetherctl run {run_id} ({info.plant_kind}{', ' + info.label if info.label else ''})"
-    )
-    fig.tight_layout()
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return len(t)
+    label = f", {info.label}" if info.label else ""
+    title = f"tetherctl run {run_id} ({info.plant_kind}{label})"
+    return run_figure(out, ticks, store.events(run_id, t0, t1), title)
 
 
 def _plot(args: argparse.Namespace) -> int:

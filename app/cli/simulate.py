@@ -1,6 +1,7 @@
 """``tetherctl simulate``: run the simulated plant on a scenario file (scripted ROV commands,
 the feeder as the scenario sets it: braked = fixed length by default) and write a CSV time
-series, a PNG plot and a printed summary."""
+series, a PNG plot and a printed summary (the run: :mod:`app.evaluation.simulate`; the plot:
+:func:`app.plotting.plant_figure`)."""
 
 from __future__ import annotations
 
@@ -10,24 +11,6 @@ import math
 import time
 from pathlib import Path
 from typing import Any
-
-COLUMNS = (
-    "t_s",
-    "true_gap_m",
-    "bend_rad",
-    "flex_counts",
-    "deployed_length_m",
-    "encoder_ticks",
-    "line_speed_m_s",
-    "rov_x_m",
-    "rov_y_m",
-    "rov_depth_m",
-    "rov_yaw_rad",
-    "rov_surge_m_s",
-    "pull_n",
-    "feeder_tension_n",
-    "thruster_power_w",
-)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -61,78 +44,10 @@ def _scenario(args: argparse.Namespace) -> Any:
         raise UsageError(f"--scenario: {exc}") from exc
 
 
-def simulate(scenario: Any, duration_s: float, sample_period_s: float) -> list[dict[str, float]]:
-    """Run and return the rows (one per sample period)."""
-    import numpy as np
-
-    from hardware.sim.plant import Plant
-
-    plant = Plant(scenario, np.random.default_rng(scenario.seed))
-    rows: list[dict[str, float]] = []
-    n = round(duration_s / sample_period_s)
-    for k in range(n + 1):
-        if k:
-            plant.advance_to(k * sample_period_s)
-        snap = plant.snapshot()
-        flex = plant.flex_sample()
-        veh = plant.vehicle
-        rows.append(
-            {
-                "t_s": snap.t_s,
-                "true_gap_m": math.nan if snap.true_gap_m is None else snap.true_gap_m,
-                "bend_rad": math.nan if snap.bend_rad is None else snap.bend_rad,
-                "flex_counts": math.nan if flex is None else flex.counts,
-                "deployed_length_m": snap.deployed_length_m,
-                "encoder_ticks": snap.encoder_ticks,
-                "line_speed_m_s": snap.line_speed_m_s,
-                "rov_x_m": float(snap.rov_position_m[0]),
-                "rov_y_m": float(snap.rov_position_m[1]),
-                "rov_depth_m": float(snap.rov_position_m[2]),
-                "rov_yaw_rad": snap.rov_yaw_rad,
-                "rov_surge_m_s": float(veh.surge_speed_m_s),
-                "pull_n": snap.pull_n,
-                "feeder_tension_n": snap.feeder_tension_n,
-                "thruster_power_w": snap.thruster_power_w,
-                "segment_length_error": snap.segment_length_error_max,
-            }
-        )
-    return rows
-
-
-def _plot(rows: list[dict[str, float]], path: Path, title: str) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    t = [r["t_s"] for r in rows]
-    fig, axes = plt.subplots(4, 1, figsize=(9, 9), sharex=True)
-    axes[0].plot(t, [r["true_gap_m"] for r in rows], label="true gap")
-    axes[0].set_ylabel("gap (m)")
-    ax = axes[0].twinx()
-    ax.plot(t, [r["flex_counts"] for r in rows], color="tab:orange", alpha=0.6, label="flex")
-    ax.set_ylabel("flex counts")
-    axes[1].plot(t, [r["rov_surge_m_s"] for r in rows], label="ROV surge")
-    axes[1].plot(t, [r["line_speed_m_s"] for r in rows], label="line speed")
-    axes[1].set_ylabel("speed (m/s)")
-    axes[1].legend(loc="upper right")
-    axes[2].plot(t, [r["pull_n"] for r in rows], label="pull on ROV")
-    axes[2].plot(t, [r["feeder_tension_n"] for r in rows], label="tension at feeder")
-    axes[2].set_ylabel("force (N)")
-    axes[2].legend(loc="upper right")
-    axes[3].plot(t, [r["deployed_length_m"] for r in rows], label="deployed length")
-    axes[3].set_ylabel("length (m)")
-    axes[3].set_xlabel("t (s)")
-    axes[0].set_title(title)
-    for a in axes:
-        a.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-
-
 def run(args: argparse.Namespace) -> int:
     from app.cli.main import UsageError
+    from app.evaluation.simulate import COLUMNS, simulate, summary
+    from app.plotting import plant_figure
 
     if not (math.isfinite(args.duration) and 0.0 < args.duration <= 86400.0):
         raise UsageError(f"--duration: must be in (0, 86400] s, got {args.duration}")
@@ -153,26 +68,26 @@ def run(args: argparse.Namespace) -> int:
         writer.writerows(rows)
     name = str(args.scenario) if args.scenario is not None else args.preset
     if not args.no_plot:
-        _plot(rows, args.out / "plant.png", f"tetherctl simulate: {name}")
-    gaps = [r["true_gap_m"] for r in rows if not math.isnan(r["true_gap_m"])]
+        plant_figure(args.out / "plant.png", rows, f"tetherctl simulate: {name}")
+    s = summary(rows)
     print(
         f"scenario {name}: {args.duration:g} s simulated in {wall:.2f} s "
         f"({args.duration / wall:.0f}x real time, incl. JIT)"
     )
     print(
         f"  vehicle {scenario.vehicle}, compliant {scenario.compliant}, feeder "
-        f"{scenario.feeder_initial}, deployed {rows[0]['deployed_length_m']:.3f} -> "
-        f"{rows[-1]['deployed_length_m']:.3f} m"
+        f"{scenario.feeder_initial}, deployed {s['deployed_length_start_m']:.3f} -> "
+        f"{s['deployed_length_end_m']:.3f} m"
     )
-    if gaps:
+    if s["true_gap_min_m"] is not None:
         print(
-            f"  true gap min {min(gaps):.3f} / mean {sum(gaps) / len(gaps):.3f} / "
-            f"max {max(gaps):.3f} m"
+            f"  true gap min {s['true_gap_min_m']:.3f} / mean {s['true_gap_mean_m']:.3f} / "
+            f"max {s['true_gap_max_m']:.3f} m"
         )
     print(
-        f"  pull max {max(r['pull_n'] for r in rows):.3f} N, ROV travelled to "
-        f"x {rows[-1]['rov_x_m']:.2f} m, max segment length error "
-        f"{rows[-1]['segment_length_error']:.2e}"
+        f"  pull max {s['pull_max_n']:.3f} N, ROV travelled to "
+        f"x {s['rov_x_end_m']:.2f} m, max segment length error "
+        f"{s['segment_length_error_end']:.2e}"
     )
     print(f"  wrote {csv_path}" + ("" if args.no_plot else f" and {args.out / 'plant.png'}"))
     return 0
