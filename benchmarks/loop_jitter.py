@@ -2,7 +2,7 @@
 (issue 4, Performance: p99 jitter < 2 ms at 100 Hz, no overruns in 10 min).
 
 Baseline measured in the same run: a bare asyncio loop sleeping to the same absolute deadlines.
-The logic lives in app/cli/bench_loop.py (``tetherctl bench`` target "loop").
+The logic lives in app/evaluation/bench_loop.py (``tetherctl bench loop``).
 
     .venv/bin/python benchmarks/loop_jitter.py [--duration 20] [--rates 25 100] [--spin 0]
     .venv/bin/python benchmarks/loop_jitter.py --duration 600 --rates 100   # the 10 min figure
@@ -16,13 +16,13 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from app.cli import bench_loop
+from app.cli.bench import loop_add_arguments, loop_run
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    bench_loop.add_arguments(parser)
-    return bench_loop.run(parser.parse_args(argv))
+    loop_add_arguments(parser)
+    return loop_run(parser.parse_args(argv))
 
 
 if __name__ == "__main__":

@@ -16,15 +16,21 @@ import math
 import os
 import tempfile
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from app.cli.main import UsageError
-from controller.sensing import FlexCalibration, fit_flex_calibration
+from app.cli.common import UsageError, add_command
+
+if TYPE_CHECKING:
+    from controller.sensing import FlexCalibration
 
 TOML_TABLE = "flex_calibration"
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
+HELP = "fit the flex sensor's gap cubic (Section 4.1)"
+
+
+def add_parser(subparsers: Any) -> None:
+    parser = add_command(subparsers, "calibrate", HELP, run)
     parser.add_argument("sensor", choices=["flex"], help="what to calibrate (only: flex)")
     parser.add_argument("points", type=Path, help="CSV with header: signal,gap_m")
     parser.add_argument(
@@ -151,6 +157,8 @@ def write_atomically(path: Path, text: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from controller.sensing import fit_flex_calibration
+
     working_range = parse_range(args.working_range) if args.working_range is not None else None
     points: Path = args.points
     signals, gaps = read_points(points)

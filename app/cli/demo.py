@@ -8,7 +8,6 @@ as Jupyter does. Ctrl-C stops everything and leaves the feeder in hold.
 from __future__ import annotations
 
 import argparse
-import asyncio
 import contextlib
 import errno
 import socket
@@ -16,10 +15,13 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from app.cli.main import UsageError
+from app.cli.common import UsageError, add_command
+
+HELP = "simulated plant, control loop and operator console in one command"
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
+def add_parser(subparsers: Any) -> None:
+    parser = add_command(subparsers, "demo", HELP, run)
     parser.add_argument("--host", default="127.0.0.1", help="interface (default 127.0.0.1)")
     parser.add_argument("--port", type=int, default=8000, help="console port (default 8000)")
     parser.add_argument("--viewer-port", type=int, default=8080, help="3D view port (default 8080)")
@@ -88,6 +90,8 @@ def banner(settings: Any, title: str) -> str:
 
 def serve_app(settings: Any, title: str, runtime_factory: Any = None) -> int:
     """Run the console with one uvicorn worker; print the URLs once it is up."""
+    import asyncio
+
     import uvicorn
 
     from app.api.main import create_app

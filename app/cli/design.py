@@ -10,10 +10,9 @@ import argparse
 import json
 import math
 import os
-import sys
-from typing import TYPE_CHECKING, Any, NoReturn
+from typing import TYPE_CHECKING, Any
 
-from app.cli.main import UsageError
+from app.cli.common import UsageError, add_command
 
 if TYPE_CHECKING:
     from app.evaluation.design import DesignInputs
@@ -50,8 +49,11 @@ _FLOAT_FLAGS: tuple[tuple[str, str, str], ...] = (
 _MAY_BE_ZERO = {"--t1c", "--dh", "--cs", "--cable-cd", "--ballast-cd", "--buoy-cd", "--added-mass"}
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    _one_line_errors(parser)
+HELP = "size the V-system and print the steady-state model (Section 2)"
+
+
+def add_parser(subparsers: Any) -> None:
+    parser = add_command(subparsers, "design", HELP, run)
     for flag, dest, help_text in _FLOAT_FLAGS:
         parser.add_argument(flag, dest=dest, metavar="X", default=None, help=help_text)
     parser.add_argument(
@@ -68,19 +70,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--plot", metavar="FILE.png", default=None, help="draw Figure 5 + zone")
-
-
-def _one_line_errors(parser: argparse.ArgumentParser) -> None:
-    """argparse's own errors (e.g. ``--cs -1e-3``, which it reads as an option) as one line."""
-
-    def error(message: str) -> NoReturn:
-        hint = ""
-        if "expected one argument" in message:
-            hint = " (write a negative or scientific value as --flag=-1e-3)"
-        sys.stderr.write(f"{parser.prog}: error: {message}{hint}\n")
-        raise SystemExit(2)
-
-    setattr(parser, "error", error)  # noqa: B010 - instance override, keeps main.py untouched
 
 
 # -------------------------------------------------------------------------------- parsing

@@ -19,10 +19,13 @@ import time
 from pathlib import Path
 from typing import Any
 
-from app.cli.main import UsageError
+from app.cli.common import UsageError, add_command
+
+HELP = "device emulators on real links: pty board, fake ArduSub"
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
+def add_parser(subparsers: Any) -> None:
+    parser = add_command(subparsers, "emulate", HELP, run)
     parser.add_argument("device", choices=("feeder", "rov", "rig"), help="what to emulate")
     parser.add_argument("--pty", action="store_true", help="feeder board on a pseudo-terminal")
     parser.add_argument("--link", type=Path, help="stable symlink to the pty (like udev by-id)")

@@ -13,16 +13,21 @@ import argparse
 import os
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
-from app.cli.main import UsageError
-from app.evaluation.cases import ALL_MODES, TRAJECTORY_NAMES, cases_for
+from app.cli.common import UsageError, add_command
+from app.evaluation.cases import TRAJECTORY_NAMES, all_modes, cases_for
 
 
 def _names(value: str) -> list[str]:
     return [v.strip() for v in value.replace(",", " ").split() if v.strip()]
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
+HELP = "every feeder mode on every paper trajectory (3.5, 5)"
+
+
+def add_parser(subparsers: Any) -> None:
+    parser = add_command(subparsers, "evaluate", HELP, run)
     parser.add_argument("--out", required=True, type=Path, help="output directory")
     parser.add_argument(
         "--jobs",
@@ -59,9 +64,10 @@ def plan(trajectories: Sequence[str], modes: Sequence[str] | None) -> list[tuple
         )
     chosen = None if modes is None else [n for v in modes for n in _names(v)]
     if chosen is not None:
-        bad = [m for m in chosen if m not in ALL_MODES]
+        known = all_modes()
+        bad = [m for m in chosen if m not in known]
         if bad or not chosen:
-            raise UsageError(f"--modes: unknown {bad or 'empty'}; known: {', '.join(ALL_MODES)}")
+            raise UsageError(f"--modes: unknown {bad or 'empty'}; known: {', '.join(known)}")
     return cases_for(trajs, chosen)
 
 

@@ -1,63 +1,81 @@
-"""The ``tetherctl`` command: one sub-command per module of :mod:`app.cli`.
+"""The ``tetherctl`` command: one argparse tree, one sub-command per module of :mod:`app.cli`.
 
-Each sub-command module exposes ``add_arguments(parser)`` and ``run(args) -> int``; it is
-imported only when its command runs, so ``tetherctl --help`` stays fast.
+Each command module contributes ``add_parser(subparsers)`` (its parser, its sub-commands if it
+has any, and the function that runs it) and ``run(args) -> int``. The modules import only the
+standard library at their top and what they run inside ``run``, so building the tree (and
+``tetherctl --help``) stays fast.
 """
 
 from __future__ import annotations
 
 import argparse
-import importlib
 import sys
 from collections.abc import Sequence
+from typing import Any
 
-# name -> (module, one-line help). Keep in the order an operator meets them.
-COMMANDS: dict[str, tuple[str, str]] = {
-    "design": ("app.cli.design", "size the V-system and print the steady-state model (Section 2)"),
-    "calibrate": ("app.cli.calibrate", "fit the flex sensor's gap cubic (Section 4.1)"),
-    "demo": ("app.cli.demo", "simulated plant, control loop and operator console in one command"),
-    "serve": ("app.cli.serve", "the operator console over a hardware rig (or --sim)"),
-    "emulate": ("app.cli.emulate", "device emulators on real links: pty board, fake ArduSub"),
-    "evaluate": ("app.cli.evaluate", "every feeder mode on every paper trajectory (3.5, 5)"),
-    "runs": ("app.cli.runs", "recorded runs: list, export CSV/Parquet, plot paper-style figures"),
-    "mission": ("app.cli.mission", "scripted missions: schema, validate, run through the REST API"),
-    "simulate": ("app.cli.simulate", "run the simulated plant on a scenario: CSV, plot, summary"),
-    "bench": ("app.cli.bench", "performance benchmarks: plant real-time factor, loop jitter"),
-}
+from app.cli import (
+    bench,
+    calibrate,
+    demo,
+    design,
+    emulate,
+    evaluate,
+    mission,
+    runs,
+    serve,
+    simulate,
+)
+from app.cli.common import CliParser, UsageError
+
+__all__ = ["UsageError", "build_parser", "main"]
+
+# in the order an operator meets them
+COMMANDS = (design, calibrate, demo, serve, emulate, evaluate, runs, mission, simulate, bench)
 
 
-class UsageError(Exception):
-    """A bad command-line value: printed as one line, exit code 2."""
+def installed_version() -> str:
+    """The installed distribution's version (pyproject.toml), "unknown" when not installed."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("tetherctl")
+    except PackageNotFoundError:
+        return "unknown"
+
+
+class _Version(argparse.Action):
+    """``--version``, looking the version up only when asked (importlib.metadata is slow)."""
+
+    def __init__(self, option_strings: list[str], dest: str, **kwargs: Any) -> None:
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, **kwargs)
+
+    def __call__(self, parser: argparse.ArgumentParser, *_: Any) -> None:
+        print(f"tetherctl {installed_version()}")
+        parser.exit()
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = CliParser(
         prog="tetherctl",
         description="Automatic ROV tether payout with a buoy-ballast V-system.",
     )
+    parser.add_argument("--version", action=_Version, help="show the version and exit")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for name, (module_name, help_text) in COMMANDS.items():
-        sub.add_parser(name, help=help_text, description=help_text, add_help=False)
-        del module_name
+    for module in COMMANDS:
+        module.add_parser(sub)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args_list = list(sys.argv[1:] if argv is None else argv)
-    top = build_parser()
-    if not args_list or args_list[0] in ("-h", "--help") or args_list[0] not in COMMANDS:
-        top.parse_args(args_list)  # prints help or the usage error (exit 2)
-        return 2
-    name = args_list[0]
-    module_name, help_text = COMMANDS[name]
-    module = importlib.import_module(module_name)
-    parser = argparse.ArgumentParser(prog=f"tetherctl {name}", description=help_text)
-    module.add_arguments(parser)
-    args = parser.parse_args(args_list[1:])
+    parser = build_parser()
     try:
-        return int(module.run(args))
+        args = parser.parse_args(sys.argv[1:] if argv is None else list(argv))
+    except SystemExit as exc:  # --help, or a usage error argparse has printed
+        return 0 if exc.code is None else exc.code if isinstance(exc.code, int) else 2
+    try:
+        return int(args.handler(args))
     except UsageError as exc:
-        print(f"tetherctl {name}: error: {exc}", file=sys.stderr)
+        print(f"tetherctl {args.command}: error: {exc}", file=sys.stderr)
         return 2
 
 

@@ -17,10 +17,13 @@ import time
 from pathlib import Path
 from typing import Any
 
-from app.cli.main import UsageError
+from app.cli.common import UsageError, add_command
+
+HELP = "scripted missions: schema, validate, run through the REST API"
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
+def add_parser(subparsers: Any) -> None:
+    parser = add_command(subparsers, "mission", HELP, run)
     sub = parser.add_subparsers(dest="action", required=True, metavar="ACTION")
     sub.add_parser("schema", help="print the mission JSON schema")
     va = sub.add_parser("validate", help="validate a mission file")

@@ -20,10 +20,13 @@ import time
 from pathlib import Path
 from typing import Any
 
-from app.cli.main import UsageError
+from app.cli.common import UsageError, add_command
+
+HELP = "recorded runs: list, export CSV/Parquet, plot paper-style figures"
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
+def add_parser(subparsers: Any) -> None:
+    parser = add_command(subparsers, "runs", HELP, run)
     parser.add_argument(
         "--data-dir",
         type=Path,

@@ -15,11 +15,14 @@ import os
 from pathlib import Path
 from typing import Any
 
+from app.cli.common import UsageError, add_command
 from app.cli.demo import check_port, serve_app
-from app.cli.main import UsageError
+
+HELP = "the operator console over a hardware rig (or --sim)"
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
+def add_parser(subparsers: Any) -> None:
+    parser = add_command(subparsers, "serve", HELP, run)
     parser.add_argument(
         "--hardware",
         "--config",

@@ -12,8 +12,13 @@ import time
 from pathlib import Path
 from typing import Any
 
+from app.cli.common import UsageError, add_command
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
+HELP = "run the simulated plant on a scenario: CSV, plot, summary"
+
+
+def add_parser(subparsers: Any) -> None:
+    parser = add_command(subparsers, "simulate", HELP, run)
     parser.add_argument("--scenario", type=Path, help="scenario TOML file (see docs/plant.md)")
     parser.add_argument(
         "--preset",
@@ -27,7 +32,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _scenario(args: argparse.Namespace) -> Any:
-    from app.cli.main import UsageError
     from hardware.sim import scenario as sc
 
     if (args.scenario is None) == (args.preset is None):
@@ -45,7 +49,6 @@ def _scenario(args: argparse.Namespace) -> Any:
 
 
 def run(args: argparse.Namespace) -> int:
-    from app.cli.main import UsageError
     from app.evaluation.simulate import COLUMNS, simulate, summary
     from app.plotting import plant_figure
 

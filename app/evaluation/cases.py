@@ -7,8 +7,6 @@ import math
 from collections.abc import Iterable
 from typing import Any
 
-from controller.commands import Mode
-
 TRAJECTORY_NAMES = ("complex", "linear", "s_curve")
 SIMULATION_MODES = ("gap", "fixed_no_compliant", "passive", "rov_speed", "gap_pd", "hybrid")
 EXPERIMENT_MODES = ("gap", "passive_slack", "passive_taut")
@@ -19,7 +17,6 @@ DEFAULT_MODES: dict[str, tuple[str, ...]] = {
     "linear": EXPERIMENT_MODES,
     "s_curve": EXPERIMENT_MODES,
 }
-ALL_MODES = tuple(m.value for m in Mode)
 PASSIVE_MODES = frozenset({"fixed_no_compliant", "passive", "passive_slack", "passive_taut"})
 GAP_CONTROL_MODES = frozenset({"gap", "gap_pd"})
 UNTETHERED = "untethered"
@@ -47,6 +44,14 @@ def scenario_changes(trajectory: str, mode: str) -> dict[str, Any]:
     changes["compliant"] = mode != "fixed_no_compliant"
     changes["feeder_initial"] = "free" if mode == "passive_taut" else "brake"
     return changes
+
+
+def all_modes() -> tuple[str, ...]:
+    """Every controller mode's name (``--modes`` may name any). Imported here, not at the top,
+    so that the command line's parser, which reads this module's names, loads no controller."""
+    from controller.commands import Mode
+
+    return tuple(m.value for m in Mode)
 
 
 def cases_for(

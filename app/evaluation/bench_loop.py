@@ -1,4 +1,4 @@
-"""Loop benchmark (target "loop" of ``tetherctl bench``): real-time period jitter with the plant.
+"""The loop benchmark (``tetherctl bench loop``): real-time period jitter with the plant.
 
 ``bench_loop()`` runs the real runtime on the real-time clock over the simulated plant (in the
 same process, the ROV driving the complex trajectory, gap mode) at each rate for
@@ -10,7 +10,6 @@ hand: ``python benchmarks/loop_jitter.py --duration 600``).
 
 from __future__ import annotations
 
-import argparse
 import asyncio
 import contextlib
 import os
@@ -134,7 +133,12 @@ def _one_rate(
     ok = hz < 100.0 or (
         loop["period_jitter_p99_ms"] < JITTER_TARGET_P99_MS and loop["overruns"] == 0
     )
-    results["rates"][f"{hz:g}"] = {"baseline": bare, "runtime": loop, "p99_ratio": ratio}
+    results["rates"][f"{hz:g}"] = {
+        "baseline": bare,
+        "runtime": loop,
+        "p99_ratio": ratio,
+        "target_met": ok,  # no target below 100 Hz
+    }
     out(
         f"loop {hz:5.0f} Hz, {duration_s:g} s, plant in process: "
         f"jitter p50 {loop['period_jitter_p50_ms']:.3f} / p99 "
@@ -151,33 +155,6 @@ def _one_rate(
     )
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--duration", type=float, default=20.0, help="seconds per rate")
-    parser.add_argument("--rates", type=float, nargs="+", default=[25.0, 100.0])
-    parser.add_argument(
-        "--spin",
-        type=float,
-        default=0.0,
-        help="busy-wait the last SPIN seconds before each deadline",
-    )
-    parser.add_argument(
-        "--rt-priority",
-        type=int,
-        default=0,
-        help="run under SCHED_FIFO at this priority (needs CAP_SYS_NICE; 0: default)",
-    )
-
-
-def run(args: argparse.Namespace) -> int:
-    from app.cli.main import UsageError
-
-    if not args.duration > 0.0:
-        raise UsageError(f"--duration: must be > 0, got {args.duration}")
-    if any(not 0.0 < r <= 1000.0 for r in args.rates):
-        raise UsageError("--rates: each rate must be in (0, 1000] Hz")
-    if not 0.0 <= args.spin < 0.01:
-        raise UsageError("--spin: must be in [0, 0.01) s")
-    if not 0 <= args.rt_priority <= 99:
-        raise UsageError("--rt-priority: must be in 0 .. 99")
-    bench_loop(args.duration, args.rates, args.spin, rt_priority=args.rt_priority)
-    return 0
+def targets_met(results: dict[str, Any]) -> bool:
+    """Every rate of :func:`bench_loop`'s results met its target."""
+    return all(r["target_met"] for r in results["rates"].values())
