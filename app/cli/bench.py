@@ -5,6 +5,8 @@
   cases, startup (numba cache warm and cold) and peak memory.
 * ``loop``: the runtime's period jitter in real time with the plant, against a bare asyncio
   loop measured in the same run.
+
+Exit code 0 when every target was met, 1 when one was missed, 2 for a bad option.
 """
 
 from __future__ import annotations
@@ -42,7 +44,7 @@ def plant_add_arguments(parser: argparse.ArgumentParser) -> None:
 def plant_run(args: argparse.Namespace) -> int:
     import json
 
-    from app.evaluation.bench_plant import bench_plant
+    from app.evaluation.bench_plant import bench_plant, targets_met
 
     if not 0.0 < args.duration <= 3600.0:
         raise UsageError(f"--duration: must be in (0, 3600] s, got {args.duration}")
@@ -58,7 +60,7 @@ def plant_run(args: argparse.Namespace) -> int:
     )
     if args.json:
         print(json.dumps(res, indent=2, sort_keys=True))
-    return 0
+    return 0 if targets_met(res) else 1
 
 
 # ------------------------------------------------------------------------------------------
@@ -81,10 +83,13 @@ def loop_add_arguments(parser: argparse.ArgumentParser) -> None:
         default=0,
         help="run under SCHED_FIFO at this priority (needs CAP_SYS_NICE; 0: default)",
     )
+    parser.add_argument("--json", action="store_true", help="print the results as JSON")
 
 
 def loop_run(args: argparse.Namespace) -> int:
-    from app.evaluation.bench_loop import bench_loop
+    import json
+
+    from app.evaluation.bench_loop import bench_loop, targets_met
 
     if not args.duration > 0.0:
         raise UsageError(f"--duration: must be > 0, got {args.duration}")
@@ -94,5 +99,14 @@ def loop_run(args: argparse.Namespace) -> int:
         raise UsageError("--spin: must be in [0, 0.01) s")
     if not 0 <= args.rt_priority <= 99:
         raise UsageError("--rt-priority: must be in 0 .. 99")
-    bench_loop(args.duration, args.rates, args.spin, rt_priority=args.rt_priority)
-    return 0
+    lines: list[str] = []
+    res = bench_loop(
+        args.duration,
+        args.rates,
+        args.spin,
+        rt_priority=args.rt_priority,
+        out=lines.append if args.json else print,
+    )
+    if args.json:
+        print(json.dumps(res, indent=2, sort_keys=True))
+    return 0 if targets_met(res) else 1

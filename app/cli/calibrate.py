@@ -4,17 +4,15 @@ from measured (signal, gap) pairs, print the fit and its residuals, write the ca
 POINTS.csv has a header with (at least) the columns ``signal`` (the chain's centred resistance,
 ohm, as shown by the console / recordings) and ``gap_m`` (the measured buoy gap, m). Blank lines
 and lines starting with ``#`` are ignored. The TOML holds one ``[flex_calibration]`` table
-(:meth:`controller.sensing.FlexCalibration.to_dict`), written atomically.
+(:meth:`controller.sensing.FlexCalibration.to_dict`), written atomically
+(:func:`app.fileio.atomic_write_text`). ``--json`` prints the fit and residuals as one object.
 """
 
 from __future__ import annotations
 
 import argparse
-import contextlib
 import csv
 import math
-import os
-import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -46,6 +44,7 @@ def add_parser(subparsers: Any) -> None:
         metavar="MIN,MAX",
         help="working range of the signal in ohm (default: the span of the points)",
     )
+    parser.add_argument("--json", action="store_true", help="print the fit as one JSON object")
 
 
 def parse_range(text: str) -> tuple[float, float]:
@@ -140,23 +139,9 @@ def calibration_toml(calibration: FlexCalibration, source: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_atomically(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` via a temporary file in the same directory + os.replace."""
-    directory = path.parent if str(path.parent) else Path(".")
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp_name, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp_name)
-        raise
-
-
 def run(args: argparse.Namespace) -> int:
+    from app.cli.common import print_json
+    from app.fileio import atomic_write_text
     from controller.sensing import fit_flex_calibration
 
     working_range = parse_range(args.working_range) if args.working_range is not None else None
@@ -169,7 +154,37 @@ def run(args: argparse.Namespace) -> int:
     out: Path = args.out if args.out is not None else points.with_suffix(".toml")
     if not out.parent.is_dir() and str(out.parent):
         raise UsageError(f"--out: directory {out.parent} does not exist")
+    fits = [calibration.gap_m(s) for s in signals]
+    if not args.json:
+        _print_fit(calibration, points, signals, gaps, fits)
+    try:
+        atomic_write_text(out, calibration_toml(calibration, points.name))
+    except OSError as exc:
+        raise UsageError(f"--out: cannot write {out}: {exc}") from None
+    if args.json:
+        print_json(
+            {
+                "points": str(points),
+                "out": str(out),
+                "calibration": calibration.to_dict(),
+                "residuals": [
+                    {"signal_ohm": s, "gap_m": g, "fit_m": f, "residual_m": f - g}
+                    for s, g, f in zip(signals, gaps, fits, strict=True)
+                ],
+            }
+        )
+    else:
+        print(f"wrote {out}")
+    return 0
 
+
+def _print_fit(
+    calibration: FlexCalibration,
+    points: Path,
+    signals: list[float],
+    gaps: list[float],
+    fits: list[float],
+) -> None:
     c0, c1, c2, c3 = calibration.coefficients
     print(f"flex calibration from {points}: {calibration.n_points} points")
     print("  gap_m = c0 + c1*s + c2*s^2 + c3*s^3   (s = centred, trimmed resistance in ohm)")
@@ -183,16 +198,9 @@ def run(args: argparse.Namespace) -> int:
         f"{calibration.gap_max_m:.3f} m (monotonic)"
     )
     print(f"  {'#':>3}  {'signal_ohm':>12}  {'gap_m':>8}  {'fit_m':>8}  {'residual_mm':>11}")
-    for i, (s, g) in enumerate(zip(signals, gaps, strict=True), start=1):
-        fit = calibration.gap_m(s)
+    for i, (s, g, fit) in enumerate(zip(signals, gaps, fits, strict=True), start=1):
         print(f"  {i:>3}  {s:>12.1f}  {g:>8.4f}  {fit:>8.4f}  {(fit - g) * 1000:>11.2f}")
     print(
         f"  residuals: RMS {calibration.rms_residual_m * 1000:.2f} mm, "
         f"max {calibration.max_residual_m * 1000:.2f} mm"
     )
-    try:
-        write_atomically(out, calibration_toml(calibration, points.name))
-    except OSError as exc:
-        raise UsageError(f"--out: cannot write {out}: {exc}") from None
-    print(f"wrote {out}")
-    return 0

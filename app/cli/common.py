@@ -1,9 +1,10 @@
 """What every ``tetherctl`` command shares: the usage error, the parser class whose errors are
-one line, and the helper that adds a command's parser to the tree."""
+one line, the helper that adds a command's parser to the tree, and ``--json`` printing."""
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from collections.abc import Callable
 from typing import Any, NoReturn
@@ -38,3 +39,10 @@ def add_command(
     if handler is not None:
         parser.set_defaults(handler=handler)
     return parser
+
+
+def print_json(value: Any, indent: int | None = 2) -> None:
+    """``--json``: one JSON document on stdout (NaN and inf as null)."""
+    from app.evaluation.report import jsonable
+
+    print(json.dumps(jsonable(value), indent=indent, allow_nan=False))

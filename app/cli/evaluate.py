@@ -4,7 +4,8 @@ The pipeline is :mod:`app.evaluation` (cases, runs, scores, claims, report; figu
 :mod:`app.plotting`): each (trajectory, mode) run is the real runtime on the lock-step clock,
 in ``--jobs`` processes under a progress bar, plus one untethered reference per trajectory.
 Writes ``DIR/report.json``, ``DIR/report.md`` and the PNG figures; prints the summary tables
-and the paper's conclusions, each stated true/false from the numbers.
+and the paper's conclusions, each stated true/false from the numbers (``--json``: the
+report.json document instead).
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from app.cli.common import UsageError, add_command
+from app.cli.common import UsageError, add_command, print_json
 from app.evaluation.cases import TRAJECTORY_NAMES, all_modes, cases_for
 
 
@@ -51,6 +52,9 @@ def add_parser(subparsers: Any) -> None:
     parser.add_argument("--seed", type=int, default=0, help="plant seed (sensor noise)")
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument(
+        "--json", action="store_true", help="print the report.json document, not the summary"
+    )
 
 
 def plan(trajectories: Sequence[str], modes: Sequence[str] | None) -> list[tuple[str, str]]:
@@ -86,6 +90,9 @@ def run(args: argparse.Namespace) -> int:
         figures=not args.no_figures,
         progress=not args.quiet,
     )
+    if args.json:
+        print_json(result["report"])
+        return 0
     print(summary_markdown(result["runs"]))
     for c in result["conclusions"]:
         verdict = {True: "TRUE", False: "FALSE", None: "n/a"}[c.holds]

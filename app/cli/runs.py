@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from app.cli.common import UsageError, add_command
+from app.cli.common import UsageError, add_command, print_json
 
 HELP = "recorded runs: list, export CSV/Parquet, plot paper-style figures"
 
@@ -42,11 +42,13 @@ def add_parser(subparsers: Any) -> None:
     ex.add_argument("--t0", type=float, default=None, help="from this run time t_s (s)")
     ex.add_argument("--t1", type=float, default=None, help="up to this run time t_s (s)")
     ex.add_argument("-o", "--output", type=Path, default=None, help="file (default: run-ID.EXT)")
+    ex.add_argument("--json", action="store_true", help="print what was written as JSON")
     pl = sub.add_parser("plot", help="paper-style figures of a run (gap, feeder speed, length)")
     pl.add_argument("run", help="run id or 'latest'")
     pl.add_argument("--t0", type=float, default=None)
     pl.add_argument("--t1", type=float, default=None)
     pl.add_argument("-o", "--output", type=Path, default=None, help="PNG (default run-ID.png)")
+    pl.add_argument("--json", action="store_true", help="print what was written as JSON")
 
 
 def _store(args: argparse.Namespace) -> Any:
@@ -119,7 +121,10 @@ def _export(args: argparse.Namespace) -> int:
         n = export.write_csv(store, run_id, out, t0, t1)
     else:
         n = export.write_parquet(store, run_id, out, t0, t1)
-    print(f"wrote {n} ticks of run {run_id} to {out}")
+    if args.json:
+        print_json({"run_id": run_id, "ticks": n, "format": args.format, "path": str(out)})
+    else:
+        print(f"wrote {n} ticks of run {run_id} to {out}")
     return 0
 
 
@@ -144,7 +149,10 @@ def _plot(args: argparse.Namespace) -> int:
     t0, t1 = _range(args)
     out = args.output or Path(f"run-{run_id}.png")
     n = plot_run(store, run_id, out, t0, t1)
-    print(f"plotted {n} ticks of run {run_id} to {out}")
+    if args.json:
+        print_json({"run_id": run_id, "ticks": n, "path": str(out)})
+    else:
+        print(f"plotted {n} ticks of run {run_id} to {out}")
     return 0
 
 

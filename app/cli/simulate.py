@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from app.cli.common import UsageError, add_command
+from app.cli.common import UsageError, add_command, print_json
 
 HELP = "run the simulated plant on a scenario: CSV, plot, summary"
 
@@ -29,6 +29,7 @@ def add_parser(subparsers: Any) -> None:
     parser.add_argument("--out", type=Path, required=True, help="output directory")
     parser.add_argument("--sample-period", type=float, default=0.04, help="CSV row period (s)")
     parser.add_argument("--no-plot", action="store_true", help="skip the PNG")
+    parser.add_argument("--json", action="store_true", help="print the summary as JSON")
 
 
 def _scenario(args: argparse.Namespace) -> Any:
@@ -73,6 +74,22 @@ def run(args: argparse.Namespace) -> int:
     if not args.no_plot:
         plant_figure(args.out / "plant.png", rows, f"tetherctl simulate: {name}")
     s = summary(rows)
+    if args.json:
+        print_json(
+            {
+                "scenario": name,
+                "duration_s": args.duration,
+                "wall_s": wall,
+                "real_time_factor": args.duration / wall,
+                "vehicle": scenario.vehicle,
+                "compliant": scenario.compliant,
+                "feeder_initial": scenario.feeder_initial,
+                **s,
+                "csv": str(csv_path),
+                "plot": None if args.no_plot else str(args.out / "plant.png"),
+            }
+        )
+        return 0
     print(
         f"scenario {name}: {args.duration:g} s simulated in {wall:.2f} s "
         f"({args.duration / wall:.0f}x real time, incl. JIT)"
