@@ -15,6 +15,8 @@ from app.evaluation import bench_loop, bench_plant
 from app.recording.recorder import Recorder
 from tests.recording.snapshots import snapshot
 
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples" / "missions"
+
 
 def _json(capsys: pytest.CaptureFixture[str], argv: list[str], code: int = 0) -> object:
     assert main(argv) == code
@@ -66,6 +68,13 @@ def test_runs_export_and_plot_json(tmp_path: Path, capsys: pytest.CaptureFixture
     png = tmp_path / "r.png"
     doc = _json(capsys, [*base, "plot", "1", "-o", str(png), "--json"])
     assert doc == {"run_id": 1, "ticks": 50, "path": str(png)} and png.is_file()
+
+
+def test_mission_validate_json(capsys: pytest.CaptureFixture[str]) -> None:
+    path = EXAMPLES / "linear.json"
+    doc = _json(capsys, ["mission", "validate", str(path), "--json"])
+    name = json.loads(path.read_text())["name"]
+    assert doc == {"file": str(path), "valid": True, "name": name, "steps": 6, "sim_only": True}
 
 
 def test_bench_loop_json_and_exit_code(capsys: pytest.CaptureFixture[str]) -> None:

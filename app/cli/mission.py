@@ -3,8 +3,9 @@
 * ``schema`` prints the mission document's JSON schema.
 * ``validate FILE`` checks a mission file offline (errors name ``steps[i] (action).field``).
 * ``run FILE --url URL --token TOKEN`` takes the control lease, starts the mission through the
-  REST API (httpx) and shows its progress until it ends; Ctrl-C cancels it (feeder to hold).
-  Exit code 0 when the mission completed, 1 when it failed or was cancelled.
+  REST API (httpx) and shows its progress (a tqdm bar) until it ends; Ctrl-C cancels it
+  (feeder to hold). Exit code 0 when the mission completed, 1 when it failed or was cancelled.
+  ``--json`` (validate, run) prints the result as one JSON object.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from app.cli.common import UsageError, add_command
+from app.cli.common import UsageError, add_command, print_json
 
 HELP = "scripted missions: schema, validate, run through the REST API"
 
@@ -37,6 +38,9 @@ def add_parser(subparsers: Any) -> None:
     rn.add_argument("--force-lease", action="store_true", help="take the lease from its holder")
     rn.add_argument("--poll", type=float, default=0.5, help="progress refresh period, s")
     rn.add_argument("--quiet", action="store_true", help="only the final line")
+    rn.add_argument("--json", action="store_true",
+                    help="the final status as JSON (the progress bar on stderr)")  # fmt: skip
+    va.add_argument("--json", action="store_true", help="print the result as JSON")
 
 
 def _load(path: Path) -> Any:
@@ -50,9 +54,18 @@ def _load(path: Path) -> Any:
         raise UsageError(f"FILE: invalid mission: {'; '.join(exc.errors)}") from None
 
 
-def _bar(progress: float, width: int = 24) -> str:
-    n = round(max(0.0, min(1.0, progress)) * width)
-    return "[" + "#" * n + "." * (width - n) + "]"
+# [########................]  33.3%  step 2/3 wait: waiting (tqdm; the text is the description)
+BAR_FORMAT = "[{bar:24}] {percentage:5.1f}%  {desc}"
+
+
+def _progress_line(status: dict[str, Any]) -> str:
+    detail = status["step_detail"] or status["state"]
+    text = (
+        f"step {status['step_index'] + 1}/{status['step_count']} {status['step_action']}: {detail}"
+    )
+    if status["state"] == "paused":
+        text += f"  PAUSED ({status['reason']})"
+    return text
 
 
 def _detail(response: Any) -> str:
@@ -74,8 +87,10 @@ def run_mission(
     quiet: bool = False,
     client: Any = None,
 ) -> dict[str, Any]:
-    """Take the lease, start ``mission``, print progress until it ends; the final status."""
+    """Take the lease, start ``mission``, show its progress on ``out`` (a tqdm bar) until it
+    ends; the final status."""
     import httpx
+    from tqdm import tqdm
 
     headers = {
         "Authorization": f"Bearer {token}",
@@ -95,28 +110,27 @@ def run_mission(
                              f"{_detail(r)})")  # fmt: skip
         status: dict[str, Any] = r.json()
         mid = status["id"]
-        last_line = ""
+        bar = tqdm(total=1.0, file=out, bar_format=BAR_FORMAT, ascii=".#", disable=quiet,
+                   mininterval=0.0, dynamic_ncols=False)  # fmt: skip
+        shown: tuple[float, str] | None = None
         try:
             while status["state"] in ("running", "paused"):
                 time.sleep(poll_s)
                 r = c.get(f"/api/v1/missions/{mid}", headers=headers)  # also keeps the lease
                 r.raise_for_status()
                 status = r.json()
-                detail = status["step_detail"] or status["state"]
-                line = (
-                    f"{_bar(status['progress'])} {status['progress'] * 100:5.1f}%  "
-                    f"step {status['step_index'] + 1}/{status['step_count']} "
-                    f"{status['step_action']}: {detail}"
-                )
-                if status["state"] == "paused":
-                    line += f"  PAUSED ({status['reason']})"
-                if not quiet and line != last_line:
-                    print(line, file=out, flush=True)
-                    last_line = line
+                now = (max(0.0, min(1.0, float(status["progress"]))), _progress_line(status))
+                if now != shown:  # one refresh per change, as the console shows it
+                    bar.n = now[0]
+                    bar.set_description_str(now[1], refresh=False)
+                    bar.refresh()
+                    shown = now
         except KeyboardInterrupt:
             r = c.delete(f"/api/v1/missions/{mid}", headers=headers)
             status = r.json() if r.status_code == 200 else status
             status["state"] = status.get("state", "cancelled")
+        finally:
+            bar.close()
         c.delete("/api/v1/lease", headers=headers)
         return status
     finally:
@@ -132,6 +146,10 @@ def run(args: argparse.Namespace) -> int:
         return 0
     mission = _load(args.file)
     if args.action == "validate":
+        if args.json:
+            print_json({"file": str(args.file), "valid": True, "name": mission.name,
+                        "steps": len(mission.steps), "sim_only": mission.sim_only})  # fmt: skip
+            return 0
         print(f"{args.file}: valid mission {mission.name!r}, {len(mission.steps)} steps"
               + (" (simulation only)" if mission.sim_only else ""))  # fmt: skip
         return 0
@@ -148,12 +166,16 @@ def run(args: argparse.Namespace) -> int:
             mission.model_dump(mode="json"),
             force_lease=args.force_lease,
             poll_s=args.poll,
+            out=sys.stderr if args.json else sys.stdout,
             quiet=args.quiet,
         )
     except httpx.HTTPError as exc:
         raise UsageError(f"--url: cannot reach the console at {args.url}: {exc}") from None
     state = final.get("state")
     reason = final.get("reason") or ""
+    if args.json:
+        print_json(final)
+        return 0 if state == "completed" else 1
     print(f"mission {final.get('id')} {final.get('name')!r}: {state}"
           + (f" ({reason})" if reason else ""))  # fmt: skip
     return 0 if state == "completed" else 1
