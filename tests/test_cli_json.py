@@ -93,3 +93,28 @@ def test_targets_met_follows_the_numbers() -> None:
     assert bench_plant.targets_met(plant)
     plant["stress"]["target_met_cpu"] = False
     assert not bench_plant.targets_met(plant)
+
+
+def test_mission_run_json_with_the_bar_on_stderr(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from tests.api.helpers import make_settings
+    from tests.api.live_server import free_port, live_server
+
+    operator = "operator-token-for-the-mission-json-test"  # 40 characters
+    viewer = "viewer-token-for-the-mission-json-test.."
+    settings = make_settings(
+        tmp_path / "data", operator_token=operator, viewer_token=viewer, port=free_port()
+    )
+    mission = tmp_path / "m.json"
+    steps = [{"action": "wait", "duration_s": 0.5}, {"action": "hold"}]
+    mission.write_text(json.dumps({"name": "short", "steps": steps}), encoding="utf-8")
+    with live_server(settings) as url:
+        argv = ["mission", "run", str(mission), "--url", url, "--token", operator,
+                "--poll", "0.1", "--json"]  # fmt: skip
+        code = main(argv)
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    final = json.loads(captured.out)
+    assert final["state"] == "completed" and final["progress"] == 1.0
+    assert "[########################] 100.0%" in captured.err  # tqdm, on stderr
