@@ -3,8 +3,9 @@
 Hardware rigs are built by ``app.runtime.factory.build_hardware_parts`` (serial feeder
 board, ArduSub over MAVLink, flex sensor); when that module is not part of this build, only
 ``--sim`` is available and the command says so. Tokens come
-from the settings (``TETHER_OPERATOR_TOKEN`` / ``TETHER_VIEWER_TOKEN`` or the settings TOML);
-unset ones are generated and printed.
+from the settings (``TETHER_OPERATOR_TOKEN`` / ``TETHER_VIEWER_TOKEN`` or the settings TOML)
+and are never printed (the banner says where they come from); unset ones are generated and
+printed.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from app.cli.common import UsageError, add_command
-from app.cli.demo import check_port, serve_app
+from app.cli.demo import check_port, serve_app, token_sources
 
 HELP = "the operator console over a hardware rig (or --sim)"
 
@@ -85,14 +86,15 @@ def run(args: argparse.Namespace) -> int:
     if args.no_viewer:
         overrides["viewer_enabled"] = False
     try:
-        settings = load_settings(args.settings, **overrides).with_tokens()
+        loaded = load_settings(args.settings, **overrides)
     except FileNotFoundError as exc:
         raise UsageError(f"--settings: {exc}") from None
     except ValidationError as exc:
         err = exc.errors()[0]
         raise UsageError(f"--settings: {'.'.join(map(str, err['loc']))}: {err['msg']}") from None
+    settings = loaded.with_tokens()
     check_port(settings.host, settings.port, "--port")
     if settings.viewer_enabled:
         check_port(settings.host, settings.viewer_port, "--viewer-port")
     kind = "simulated plant" if args.sim else f"hardware rig {args.config}"
-    return serve_app(settings, f"serve: {kind}")
+    return serve_app(settings, f"serve: {kind}", sources=token_sources(loaded, args.settings))
