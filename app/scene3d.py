@@ -2,7 +2,13 @@
 
 `scene_geometry(snapshot)` is pure (plant frame -> view frame, the estimated V in hardware mode)
 and tested on its own; `SceneView` draws it at up to 30 Hz from its own thread, every frame
-inside one `server.atomic()` block, and offers the mode buttons in viser's GUI panel.
+inside one `server.atomic()` block.
+
+The view is read-only: viser listens on 127.0.0.1 only, on an internal port, and its GUI panel
+holds status text and no input at all (no button, dropdown, slider), so nothing a client of
+that port sends can reach the feeder. Browsers reach the view through the console's own port
+(``app.api.viewer``: the same tokens, a proxy under /viewer); the commands are on the console
+page around it, through REST.
 
 Frames: the plant's world frame is x forward (away from the feeder), y right, z DOWN; the
 view is z UP, so a plant point (x, y, z) is drawn at (x, -y, -z) (two flips: still
@@ -13,7 +19,6 @@ h = sqrt(ell^2 - (gap/2)^2) below the buoys) and labels it "estimated".
 
 from __future__ import annotations
 
-import asyncio
 import logging
 import math
 import threading
@@ -23,8 +28,9 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+import viser
 
-from controller.commands import Mode, SetMode, Stop
+from app.runtime.api import PlantView, RuntimeAPI, RuntimeSnapshot
 from controller.params import VSystemParams
 
 log = logging.getLogger(__name__)
@@ -64,15 +70,6 @@ class SceneGeometry:
     label: str
 
 
-def _get(obj: Any, *names: str) -> Any:
-    for name in names:
-        if obj is not None and hasattr(obj, name):
-            value = getattr(obj, name)
-            if value is not None:
-                return value
-    return None
-
-
 def estimated_v(gap_m: float, centre: FloatArray, arm_length_m: float = ARM_LENGTH_M) -> FloatArray:
     """Buoy 1, ballast, buoy 2 of a symmetric V with the measured gap (view frame)."""
     half = min(max(gap_m, 0.0), 2.0 * arm_length_m) / 2.0
@@ -83,53 +80,40 @@ def estimated_v(gap_m: float, centre: FloatArray, arm_length_m: float = ARM_LENG
     return out
 
 
-def scene_geometry(snap: Any, seabed_depth_m: float = 5.0) -> SceneGeometry:
+def _plant_geometry(plant: PlantView, gap_m: float | None, seabed_depth_m: float) -> SceneGeometry:
+    """The simulated plant's truth in the view frame."""
+    pts = to_view(plant.nodes_m)
+    buoys, ballast = plant.buoys_m, plant.ballast_m
+    has_v = buoys is not None and ballast is not None
+    g = plant.true_gap_m if plant.true_gap_m is not None else gap_m
+    label = "SIMULATION" + ("" if g is None else f"  gap {g:.3f} m")
+    label += f"  pull {float(plant.pull_n):.2f} N"
+    return SceneGeometry(
+        estimated=False,
+        tether_points=pts,
+        buoys=to_view(buoys) if buoys is not None else np.zeros((2, 3)),
+        ballast=to_view(ballast)[0] if ballast is not None else np.zeros(3),
+        rov=to_view(plant.rov_position_m)[0],
+        rov_yaw_rad=float(plant.rov_yaw_rad),
+        feeder=to_view(plant.feeder_position_m)[0],
+        gap_m=None if g is None else float(g),
+        current_m_s=to_view(plant.current_m_s)[0],
+        seabed_z_m=-seabed_depth_m,
+        label=label,
+        has_vsystem=has_v,
+    )
+
+
+def scene_geometry(snap: RuntimeSnapshot, seabed_depth_m: float = 5.0) -> SceneGeometry:
     """The drawable scene of one runtime snapshot (sim: the plant's truth; hardware: the V
     estimated from the measured gap)."""
     status = snap.status
     gap = status.gap_m
-    plant = snap.plant
-    sim = snap.sim
     current = np.zeros(3)
-    if sim is not None:
-        current = to_view(sim.current_m_s)[0]
-    if plant is not None:
-        nodes = _get(plant, "node_positions_m", "nodes_m", "tether_nodes_m", "nodes")
-        buoys = _get(plant, "buoy_positions_m", "buoys_m")
-        ballast = _get(plant, "ballast_position_m", "ballast_m")
-        rov = _get(plant, "rov_position_m", "rov_m")
-        yaw = _get(plant, "rov_yaw_rad", "yaw_rad")
-        feeder = _get(plant, "feeder_position_m", "feeder_m")
-        pgap = _get(plant, "true_gap_m", "gap_m")
-        pull = _get(plant, "pull_n")
-        pcur = _get(plant, "current_m_s")
-        if nodes is not None:
-            pts = to_view(nodes)
-            has_v = buoys is not None and ballast is not None
-            b = to_view(buoys) if buoys is not None else np.zeros((2, 3))
-            bal = to_view(ballast)[0] if ballast is not None else np.zeros(3)
-            r = to_view(rov)[0] if rov is not None else pts[-1]
-            f = to_view(feeder)[0] if feeder is not None else pts[0]
-            if pcur is not None:
-                current = to_view(pcur)[0]
-            g = float(pgap) if pgap is not None else (None if gap is None else float(gap))
-            label = "SIMULATION" + ("" if g is None else f"  gap {g:.3f} m")
-            if pull is not None:
-                label += f"  pull {float(pull):.2f} N"
-            return SceneGeometry(
-                estimated=False,
-                tether_points=pts,
-                buoys=b,
-                ballast=bal,
-                rov=r,
-                rov_yaw_rad=float(yaw) if yaw is not None else 0.0,
-                feeder=f,
-                gap_m=g,
-                current_m_s=current,
-                seabed_z_m=-seabed_depth_m,
-                label=label,
-                has_vsystem=has_v,
-            )
+    if snap.sim is not None:
+        current = to_view(snap.sim.current_m_s)[0]
+    if snap.plant is not None:
+        return _plant_geometry(snap.plant, gap, seabed_depth_m)
     # hardware (or a plant without shape): the V reconstructed from the measured gap
     depth = status.depth_m if status.depth_m is not None else 1.5
     g = 2.0 * ARM_LENGTH_M * 0.6 if gap is None else float(gap)
@@ -159,23 +143,32 @@ def scene_geometry(snap: Any, seabed_depth_m: float = 5.0) -> SceneGeometry:
     )
 
 
-MODE_BUTTONS = (Mode.GAP, Mode.LENGTH, Mode.HOLD)
 BODY_SCALE = 3.0  # buoys (4.7 x 2.9 x 2.9 cm) and ballast (2.5 cm) drawn 3x: visible at 5 m
+VIEW_HOST = "127.0.0.1"  # never settings.host: the browser comes through the console's proxy
+
+
+class LoopbackViser(viser.ViserServer):
+    """viser on the loopback interface only, without its share-URL tunnel: any client of
+    viser's port may send ``ShareUrlRequest``, which would open a tunnel to a public relay."""
+
+    def __init__(self, port: int) -> None:
+        super().__init__(host=VIEW_HOST, port=port, label="tetherctl", verbose=False)
+
+    def request_share_url(self, verbose: bool = True) -> str | None:
+        del verbose
+        log.warning("3D view: share url refused (the view is served through the console only)")
+        return None
 
 
 class SceneView:
-    """The viser server and its drawing thread (started and stopped by the app's lifespan)."""
+    """The viser server and its drawing thread (started and stopped by the app's lifespan).
 
-    def __init__(self, console: Any, loop: asyncio.AbstractEventLoop) -> None:
-        import viser
+    ``port`` 0 picks a free loopback port; `self.port` is the one bound."""
 
-        self.console = console
-        self.loop = loop
-        settings = console.settings
-        self.period_s = 1.0 / settings.scene_rate_hz
-        self.server = viser.ViserServer(
-            host=settings.host, port=settings.viewer_port, label="tetherctl", verbose=False
-        )
+    def __init__(self, runtime: RuntimeAPI, port: int = 0, rate_hz: float = 30.0) -> None:
+        self.runtime = runtime
+        self.period_s = 1.0 / rate_hz
+        self.server = LoopbackViser(port)
         self.frames = 0
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="scene3d", daemon=True)
@@ -184,7 +177,12 @@ class SceneView:
         self._build_static()
         self._build_gui()
 
-    # -- static scene and GUI --------------------------------------------------------------
+    @property
+    def port(self) -> int:
+        """The loopback TCP port viser listens on (the console's proxy connects to it)."""
+        return int(self.server.get_port())
+
+    # -- static scene and the status text -------------------------------------------------
 
     def _build_static(self) -> None:
         s = self.server.scene
@@ -215,46 +213,11 @@ class SceneView:
         self.server.initial_camera.look_at = (4.8, 0.0, -0.9)
 
     def _build_gui(self) -> None:
+        """Read-only text: no input of any kind (the console page has the commands)."""
         gui = self.server.gui
+        gui.configure_theme(show_share_button=False)  # the share tunnel is refused anyway
         self._status_md = gui.add_markdown("**tetherctl** — waiting for the loop")
-        folder = gui.add_folder("Feeder mode")
-        with folder:
-            for mode in MODE_BUTTONS:
-                button = gui.add_button(mode.value.upper())
-                button.on_click(self._mode_callback(mode))
-            others = [m.value for m in Mode if m not in (*MODE_BUTTONS, Mode.RELEASE)]
-            self._other_mode = gui.add_dropdown("comparison mode", others)
-            other = gui.add_button("SET COMPARISON MODE")
-            other.on_click(lambda _e: self._submit_mode(Mode(self._other_mode.value)))
-            stop = gui.add_button("STOP", color="red")
-            stop.on_click(lambda _e: self._submit(Stop(source="3d-view"), "stop"))
-        self._reply_md = gui.add_markdown("")
-
-    def _submit_mode(self, mode: Mode) -> None:
-        self._submit(SetMode(mode=mode, source="3d-view"), "mode")
-
-    def _mode_callback(self, mode: Mode) -> Any:
-        def on_click(_event: Any) -> None:
-            self._submit_mode(mode)
-
-        return on_click
-
-    def _submit(self, command: Any, action: str) -> None:
-        """From viser's thread pool: run the command on the app's loop. The viser port has no
-        tokens: its buttons work only while no operator session holds the lease (STOP always)."""
-        from app.api.auth import Principal, Role
-
-        who = Principal(Role.OPERATOR, "3d-view", "3d-view", "viser")
-        body = {"mode": getattr(command, "mode", None)}
-        fut = asyncio.run_coroutine_threadsafe(
-            self.console.command(who, f"{action} (3d view)", body, command, take_lease=False),
-            self.loop,
-        )
-        try:
-            result = fut.result(timeout=3.0)
-            self._reply_md.content = f"{action}: accepted at t = {result.t_s:.2f} s"
-        except Exception as exc:
-            self._reply_md.content = f"{action}: **refused** — {exc}"
+        gui.add_markdown("View only: command the feeder from the console page.")
 
     # -- drawing ---------------------------------------------------------------------------
 
@@ -275,7 +238,7 @@ class SceneView:
         while not self._stop.is_set():
             deadline += self.period_s
             try:
-                snap = self.console.runtime.latest()
+                snap = self.runtime.latest()
                 if snap.seq != self._last_seq:
                     self._last_seq = snap.seq
                     self.draw(scene_geometry(snap), snap)
@@ -288,7 +251,7 @@ class SceneView:
                 deadline = now
             self._stop.wait(deadline - now)
 
-    def draw(self, g: SceneGeometry, snap: Any) -> None:
+    def draw(self, g: SceneGeometry, snap: RuntimeSnapshot) -> None:
         s = self.server.scene
         h = self._handles
         tether_colour = (255, 170, 0) if g.estimated else (20, 20, 20)

@@ -1,7 +1,8 @@
 """`create_app(settings)`: the FastAPI console and the lifespan that owns the runtime.
 
 The lifespan builds and starts the runtime (simulated plant or hardware rig), re-applies the
-persisted controller configuration, starts the viser 3D view on its own port and the lease
+persisted controller configuration, starts the viser 3D view (loopback, internal port, proxied
+under /viewer by `app.api.viewer`) and the lease
 watchdog; on exit it stops the view and the runtime, which leaves the feeder in hold. Run it
 with ONE uvicorn worker: the process owns the hardware.
 """
@@ -23,7 +24,7 @@ from fastapi.responses import FileResponse
 from fastapi.staticfiles import StaticFiles
 from pydantic import ValidationError
 
-from app.api import errors
+from app.api import errors, viewer
 from app.api.auth import AuditLog, ControlLease, Principal, Role, TokenAuthority
 from app.api.deps import ConfigStore, Console
 from app.api.routes import commands, lease, sim, status
@@ -218,7 +219,8 @@ def create_app(
             if settings.viewer_enabled:
                 from app.scene3d import SceneView
 
-                scene = SceneView(console, asyncio.get_running_loop())
+                # loopback only, internal port: browsers come through the /viewer proxy
+                scene = SceneView(runtime, settings.viewer_port, settings.scene_rate_hz)
                 scene.start()
             watchdog = asyncio.create_task(_lease_watchdog(console), name="lease-watchdog")
             app.state.console = console
@@ -260,6 +262,8 @@ def create_app(
     api.include_router(sim.router)
     api.include_router(ws_router)
     app.include_router(api)
+    app.include_router(viewer.router)  # /api/v1/viewer/ticket and the /viewer proxy
+    app.state.viewer_door = viewer.ViewerDoor()
 
     for router in (*_optional_routers(), *extra_routers):  # before the static files
         app.include_router(router, prefix="/api/v1")

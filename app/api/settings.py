@@ -18,6 +18,8 @@ from pydantic_settings import (
     TomlConfigSettingsSource,
 )
 
+VIEWER_PATH = "/viewer/"  # the console's proxy of the 3D view (app.api.viewer)
+
 
 class Settings(BaseSettings):
     """Configuration of `create_app` (web console, 3D view, loop, security)."""
@@ -32,11 +34,18 @@ class Settings(BaseSettings):
     host: str = Field(default="127.0.0.1", description="Interface the web console binds to.")
     port: int = Field(default=8000, ge=1, le=65535, description="TCP port of the web console.")
     viewer_enabled: bool = Field(default=True, description="Start the viser 3D view.")
-    viewer_port: int = Field(default=8080, ge=1, le=65535, description="TCP port of the 3D view.")
+    viewer_port: int = Field(
+        default=0,
+        ge=0,
+        le=65535,
+        description="Internal TCP port of the viser 3D view, bound on 127.0.0.1 only (0 = a free "
+        "one); browsers reach the view through the console's port under /viewer/.",
+    )
     viewer_url: str | None = Field(
         default=None,
         max_length=500,
-        description="URL the browser uses for the 3D view (default http://<host>:<viewer_port>).",
+        description="Where the dashboard loads the 3D view from, relative to the console's page "
+        "(default /viewer/: the console's own port, same tokens).",
     )
     scene_rate_hz: float = Field(
         default=30.0, gt=0.0, le=30.0, allow_inf_nan=False, description="3D view refresh rate, Hz."
@@ -142,7 +151,7 @@ class Settings(BaseSettings):
         return f"{base}?token={token}" if token else base
 
     def resolved_viewer_url(self) -> str:
-        return self.viewer_url or f"http://{self.browser_host}:{self.viewer_port}/"
+        return self.viewer_url or VIEWER_PATH
 
 
 def load_settings(toml_file: Path | None = None, **overrides: Any) -> Settings:

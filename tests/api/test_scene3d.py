@@ -1,24 +1,22 @@
 """The 3D view over the real simulated plant: geometry matches the plant's truth in the view
-frame, frames are drawn by the viser thread, and its GUI buttons command through the console
-(lease rules and audit included)."""
+frame, frames are drawn by the viser thread on a loopback port, and its panel is read-only."""
 
 from __future__ import annotations
 
 import asyncio
-import json
 import math
 from collections.abc import Callable
 
 import numpy as np
+import viser
 from fastapi.testclient import TestClient
 
 from app.api.main import create_app
 from app.api.settings import Settings
 from app.runtime.factory import build_sim_runtime
 from app.scene3d import ARM_LENGTH_M, scene_geometry
-from controller.commands import Mode
-from tests.api.helpers import OP, VW, state, wait_for
-from tests.api.live_server import free_port
+from tests.api.helpers import VW, state, wait_for
+from tests.api.test_viewer_door import decode_batch
 
 
 def test_geometry_is_the_plant_truth_in_the_view_frame() -> None:
@@ -68,30 +66,29 @@ def test_hardware_snapshot_draws_the_estimated_v() -> None:
         assert math.isclose(float(np.linalg.norm(b - g.ballast)), ARM_LENGTH_M, rel_tol=1e-9)
 
 
-def test_viser_view_draws_and_its_buttons_command(
+def test_viser_view_is_read_only_on_a_loopback_port(
     settings_factory: Callable[..., Settings],
 ) -> None:
-    settings = settings_factory(viewer_enabled=True, viewer_port=free_port())
+    """viser binds 127.0.0.1 on a free internal port (whatever `host` says), draws, and its
+    panel announces text only: no button, dropdown or other input a client could drive."""
+    settings = settings_factory(viewer_enabled=True, host="0.0.0.0")
+    assert settings.viewer_port == 0
     with TestClient(create_app(settings)) as client:
         scene = client.app.state.scene  # type: ignore[attr-defined]
         assert scene is not None
         wait_for(lambda: scene.frames >= 10)
-        scene._mode_callback(Mode.GAP)(None)
-        assert wait_for(lambda: state(client, VW)["mode"] == "gap")
-        scene._other_mode.value = "passive_slack"  # the comparison modes' dropdown
-        scene._submit_mode(Mode(scene._other_mode.value))
-        assert wait_for(lambda: state(client, VW)["mode"] == "passive_slack")
-        # an operator session takes the lease: the 3D view's mode buttons are refused, STOP is not
-        assert client.put("/api/v1/mode", json={"mode": "gap"}, headers=OP).status_code == 200
-        scene._mode_callback(Mode.LENGTH)(None)
-        assert "refused" in scene._reply_md.content
-        scene._submit(__import__("controller.commands").commands.Stop(source="3d-view"), "stop")
-        assert wait_for(lambda: state(client, VW)["mode"] == "hold")
-        log = [json.loads(x) for x in (settings.data_dir / "audit.jsonl").read_text().splitlines()]
-        views = [(e["action"], e["accepted"]) for e in log if e["session"] == "3d-view"]
-        assert views == [
-            ("mode (3d view)", True),
-            ("mode (3d view)", True),
-            ("mode (3d view)", False),
-            ("stop (3d view)", True),
-        ]
+        assert scene.server.get_host() == "127.0.0.1" and scene.port not in (0, settings.port)
+        assert wait_for(lambda: scene._status_md.content.startswith("**hold**"))
+        assert client.get("/api/v1/info", headers=VW).json()["viewer_url"] == "/viewer/"
+        # through the console's proxy (a viewer token): the scene and the text, nothing else
+        with client.websocket_connect(
+            "/viewer", subprotocols=[f"viser-v{viser.__version__}"], headers=VW
+        ) as ws:
+            messages: list[dict[str, object]] = []
+            while not any(m["type"] == "ReplayDoneMessage" for m in messages):
+                messages.extend(decode_batch(ws.receive_bytes()))
+        kinds = {str(m["type"]) for m in messages if "props" in m}
+        gui = {k for k in kinds if k.startswith("Gui")}
+        assert gui == {"GuiMarkdownMessage"}, gui
+        assert {"/tether", "/rov", "/feeder"} <= {str(m.get("name")) for m in messages}
+        assert state(client, VW)["mode"] == "hold"
