@@ -1,8 +1,8 @@
 """`tetherctl demo`: the simulated plant, the control loop and the operator console in one command.
 
 Generates an operator token and a viewer token, starts ONE uvicorn worker serving the console
-(and the viser 3D view on its own port) and prints the login URLs once the console answers,
-as Jupyter does. Ctrl-C stops everything and leaves the feeder in hold.
+(and the viser 3D view, proxied under /viewer/) and prints the login URLs once the console
+answers, as Jupyter does. Ctrl-C stops everything and leaves the feeder in hold.
 """
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ import socket
 import sys
 from pathlib import Path
 from typing import Any
+from urllib.parse import urljoin
 
 from app.cli.main import UsageError
 
@@ -22,7 +23,9 @@ from app.cli.main import UsageError
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--host", default="127.0.0.1", help="interface (default 127.0.0.1)")
     parser.add_argument("--port", type=int, default=8000, help="console port (default 8000)")
-    parser.add_argument("--viewer-port", type=int, default=8080, help="3D view port (default 8080)")
+    parser.add_argument(
+        "--viewer-port", type=int, default=0, help="internal loopback port of the 3D view (0: free)"
+    )
     parser.add_argument("--no-viewer", action="store_true", help="do not start the 3D view")
     parser.add_argument(
         "--data-dir", type=Path, default=Path("data"), help="audit log and config (default data/)"
@@ -76,8 +79,9 @@ def banner(settings: Any, title: str) -> str:
         f"  Console (operator): {settings.console_url(op)}",
         f"  Console (viewer):   {settings.console_url(vw)}",
     ]
-    if settings.viewer_enabled:
-        lines.append(f"  3D view:            {settings.resolved_viewer_url()}")
+    if settings.viewer_enabled:  # proxied by the console, opened from its page (same tokens)
+        view = urljoin(settings.console_url(), settings.resolved_viewer_url())
+        lines.append(f"  3D view:            {view} (in the console page)")
     lines += [
         f"  API docs:           {settings.console_url()}docs",
         f"  Audit log:          {settings.data_dir / 'audit.jsonl'}",
@@ -120,10 +124,10 @@ def serve_app(settings: Any, title: str, runtime_factory: Any = None) -> int:
 
 def run(args: argparse.Namespace) -> int:
     check_port(args.host, args.port, "--port")
-    if not args.no_viewer:
+    if not args.no_viewer and args.viewer_port != 0:
         if args.viewer_port == args.port:
             raise UsageError("--viewer-port: must differ from --port")
-        check_port(args.host, args.viewer_port, "--viewer-port")
+        check_port("127.0.0.1", args.viewer_port, "--viewer-port")  # viser binds loopback only
     if not (args.loop_hz == args.loop_hz and 1.0 <= args.loop_hz <= 200.0):
         raise UsageError("--loop-hz: must be within 1 .. 200")
     settings = build_settings(args, plant="sim")

@@ -32,7 +32,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--settings", type=Path, help="console settings TOML (TETHER_* also)")
     parser.add_argument("--host", help="interface (default 127.0.0.1)")
     parser.add_argument("--port", type=int, help="console port (default 8000)")
-    parser.add_argument("--viewer-port", type=int, help="3D view port (default 8080)")
+    parser.add_argument("--viewer-port", type=int, help="internal loopback 3D view port (0: free)")
     parser.add_argument("--no-viewer", action="store_true", help="do not start the 3D view")
     parser.add_argument("--data-dir", type=Path, help="audit log and config directory")
 
@@ -89,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
         err = exc.errors()[0]
         raise UsageError(f"--settings: {'.'.join(map(str, err['loc']))}: {err['msg']}") from None
     check_port(settings.host, settings.port, "--port")
-    if settings.viewer_enabled:
-        check_port(settings.host, settings.viewer_port, "--viewer-port")
+    if settings.viewer_enabled and settings.viewer_port != 0:
+        check_port("127.0.0.1", settings.viewer_port, "--viewer-port")  # viser: loopback only
     kind = "simulated plant" if args.sim else f"hardware rig {args.config}"
     return serve_app(settings, f"serve: {kind}")

@@ -76,7 +76,9 @@ def test_demo_prints_login_urls_serves_health_and_stops_on_ctrl_c(tmp_path: Path
             except httpx.HTTPError:
                 time.sleep(0.05)
         assert healthy
-        assert httpx.get(f"http://127.0.0.1:{vport}/", timeout=5).status_code == 200  # 3D view
+        assert (
+            httpx.get(f"http://127.0.0.1:{vport}/", timeout=5).status_code == 200
+        )  # viser, loopback
     finally:
         proc.send_signal(signal.SIGINT)
         out, err = proc.communicate(timeout=30)
@@ -88,7 +90,7 @@ def test_demo_prints_login_urls_serves_health_and_stops_on_ctrl_c(tmp_path: Path
     vw_token = vw_line.split("token=")[1].strip()
     assert len(op_token) >= 20 and op_token != vw_token
     assert f"http://127.0.0.1:{port}/?token=" in op_line
-    assert any(f"http://127.0.0.1:{vport}/" in x for x in lines)
+    assert any(f"http://127.0.0.1:{port}/viewer/" in x for x in lines)  # through the console
 
 
 def test_demo_usage_errors_are_one_line(capsys: object) -> None:
