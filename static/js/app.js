@@ -439,13 +439,14 @@ async function loadInfo() {
   tsel.innerHTML = "";
   for (const t of info.trajectories) { const o = document.createElement("option"); o.value = t; o.textContent = t; tsel.appendChild(o); }
   if (info.viewer_url) {
-    // a console reached through another host name (not loopback) reaches the 3D view there too
-    const url = new URL(info.viewer_url);
-    if (["127.0.0.1", "localhost"].includes(url.hostname) && !["127.0.0.1", "localhost"].includes(location.hostname)) {
-      url.hostname = location.hostname;
-    }
-    $("viewer").src = url.toString();
+    // the 3D view comes through the console's own port (/viewer/): the frame gets a single-use
+    // ticket, never the token; redeeming it sets the view's cookie, which the "open" link reuses
+    const url = new URL(info.viewer_url, location.href);
     $("viewer-link").href = url.toString();
+    api("POST", "/viewer/ticket").then((t) => {
+      url.searchParams.set("ticket", t.ticket);
+      $("viewer").src = url.toString();
+    }, (err) => say(`3D view: ${err.message}`, false));
   } else {
     $("view-panel").hidden = true;
   }

@@ -1,10 +1,12 @@
 """The dashboard in real headless Chromium (Debian's /usr/bin/chromium driven by Playwright)
 against uvicorn over the real simulated runtime: login URL, live gap as the simulated ROV
-moves, length mode, STOP, an armed-and-confirmed release, the viewer role, the 3D view, and
+moves, length mode, STOP, an armed-and-confirmed release, the viewer role, the 3D view (through
+the console's port), and
 the "backend gone" display. Screenshots go to test-output/."""
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -167,18 +169,30 @@ def test_viewer_token_cannot_command(server: dict[str, Any], browser: Any) -> No
     context.close()
 
 
-def test_3d_view_renders_the_scene(server: dict[str, Any], browser: Any) -> None:
+def test_3d_view_renders_through_the_console(server: dict[str, Any], browser: Any) -> None:
+    """The dashboard's frame loads the view from the console's own port (/viewer/) with a
+    single-use ticket, never a token; viser's panel shows the loop's status and no control."""
     OUT.mkdir(exist_ok=True)
-    viewer_url = f"http://127.0.0.1:{server['settings'].viewer_port}/"
-    page = browser.new_page(viewport={"width": 960, "height": 600})
-    page.goto(viewer_url, wait_until="commit")
-    page.wait_for_selector("canvas", timeout=20000)
-    # viser shows its GUI panel with our mode buttons once the scene is connected
-    page.wait_for_selector("text=STOP", timeout=20000)
-    page.wait_for_timeout(1500)
-    page.screenshot(path=str(OUT / "scene3d.png"), animations="disabled")
+    context = browser.new_context(viewport={"width": 1400, "height": 1300})
+    page = context.new_page()
+    page.goto(server["base"] + f"/?token={VIEWER}")
+    page.wait_for_selector("#link-status.pill-ok", timeout=15000)
+    page.wait_for_function("() => document.getElementById('viewer').src.includes('ticket=')")
+    src = page.get_attribute("#viewer", "src") or ""
+    assert src.startswith(server["base"] + "/viewer/?ticket=")
+    assert VIEWER not in src and OPERATOR not in src
+    view = page.frame_locator("#viewer")
+    view.locator("canvas").first.wait_for(timeout=30000)
+    view.get_by_text("View only").wait_for(timeout=30000)  # the websocket is through
+    view.get_by_text(re.compile(r"length \d+\.\d\d m")).wait_for(timeout=30000)
+    for label in ("STOP", "GAP", "LENGTH", "HOLD", "SET COMPARISON MODE"):
+        assert view.get_by_role("button", name=label, exact=True).count() == 0, label
+    frame = next(f for f in page.frames if "/viewer/" in f.url)
+    assert frame.url.startswith(server["base"] + "/viewer/") and "ticket=" not in frame.url
+    page.wait_for_timeout(1500)  # let WebGL draw a few frames for the picture
+    page.locator("#view-panel").screenshot(path=str(OUT / "scene3d.png"), animations="disabled")
     assert (OUT / "scene3d.png").stat().st_size > 10_000
-    page.close()
+    context.close()
 
 
 def test_backend_gone_is_shown(browser: Any, tmp_path: Path) -> None:
