@@ -19,6 +19,8 @@ h = sqrt(ell^2 - (gap/2)^2) below the buoys) and labels it "estimated".
 
 from __future__ import annotations
 
+import contextlib
+import io
 import logging
 import math
 import threading
@@ -152,7 +154,11 @@ class LoopbackViser(viser.ViserServer):
     viser's port may send ``ShareUrlRequest``, which would open a tunnel to a public relay."""
 
     def __init__(self, port: int) -> None:
-        super().__init__(host=VIEW_HOST, port=port, label="tetherctl", verbose=False)
+        # viser prints its own address at start: not where anyone should go (the console's
+        # /viewer/ is), so that panel is dropped (once, at start-up) and logged instead
+        with contextlib.redirect_stdout(io.StringIO()):
+            super().__init__(host=VIEW_HOST, port=port, label="tetherctl", verbose=False)
+        log.info("3D view: viser on %s:%d, proxied under /viewer/", VIEW_HOST, self.get_port())
 
     def request_share_url(self, verbose: bool = True) -> str | None:
         del verbose

@@ -300,6 +300,9 @@ def test_only_the_console_port_faces_the_network(console: dict[str, Any]) -> Non
     assert len(others) == 1, ports  # viser's internal port, nothing else
     for port, addrs in others.items():
         assert addrs <= {"127.0.0.1", "::1"}, f"port {port} listens on {addrs}"
+        # and nobody is told to go there: the banner names the console's /viewer/ only
+        assert f"127.0.0.1:{port}" not in console["stdout"].read_text()
+    assert f"127.0.0.1:{console['port']}/viewer/" in console["stdout"].read_text()
 
 
 def test_no_port_of_the_process_commands_the_feeder(console: dict[str, Any]) -> None:
