@@ -49,7 +49,9 @@ PUBLIC_PATHS = frozenset(
     {"/", "/api/v1/health", "/register_service", "/docs", "/docs/oauth2-redirect", "/redoc"}
     | {"/openapi.json", "/favicon.ico"}
 )
-PUBLIC_PREFIXES = ("/static/",)
+# /viewer/ is authorised by app.api.viewer itself (single-use ticket, then its HMAC cookie):
+# the 3D view's frame cannot send a bearer header
+PUBLIC_PREFIXES = ("/static/", "/viewer/")
 SAFE_METHODS = frozenset({"GET", "HEAD", "OPTIONS"})
 DASHBOARD_CSP = (
     "default-src 'self'; script-src 'self'; style-src 'self' 'unsafe-inline'; "

@@ -1,8 +1,8 @@
 """`tetherctl demo`: the simulated plant, the control loop and the operator console in one command.
 
 Generates an operator token and a viewer token, starts ONE uvicorn worker serving the console
-(and the viser 3D view on its own port) and prints the login URLs once the console answers,
-as Jupyter does. A token set by the environment (``TETHER_OPERATOR_TOKEN`` /
+(and the viser 3D view, proxied under /viewer/) and prints the login URLs once the console
+answers, as Jupyter does. A token set by the environment (``TETHER_OPERATOR_TOKEN`` /
 ``TETHER_VIEWER_TOKEN``) or a settings file is never printed: its URL comes without it, with
 where the token comes from (issue 10). Ctrl-C stops everything and leaves the feeder in hold.
 """
@@ -17,6 +17,7 @@ import socket
 import sys
 from pathlib import Path
 from typing import Any
+from urllib.parse import urljoin
 
 from app.cli.common import UsageError, add_command
 
@@ -27,7 +28,9 @@ def add_parser(subparsers: Any) -> None:
     parser = add_command(subparsers, "demo", HELP, run)
     parser.add_argument("--host", default="127.0.0.1", help="interface (default 127.0.0.1)")
     parser.add_argument("--port", type=int, default=8000, help="console port (default 8000)")
-    parser.add_argument("--viewer-port", type=int, default=8080, help="3D view port (default 8080)")
+    parser.add_argument(
+        "--viewer-port", type=int, default=0, help="internal loopback port of the 3D view (0: free)"
+    )
     parser.add_argument("--no-viewer", action="store_true", help="do not start the 3D view")
     parser.add_argument(
         "--data-dir", type=Path, default=Path("data"), help="audit log and config (default data/)"
@@ -113,8 +116,9 @@ def banner(settings: Any, title: str, sources: TokenSources | None = None) -> st
         f"  Console (operator): {_login(settings, 'operator_token', src)}",
         f"  Console (viewer):   {_login(settings, 'viewer_token', src)}",
     ]
-    if settings.viewer_enabled:
-        lines.append(f"  3D view:            {settings.resolved_viewer_url()}")
+    if settings.viewer_enabled:  # proxied by the console, opened from its page (same tokens)
+        view = urljoin(settings.console_url(), settings.resolved_viewer_url())
+        lines.append(f"  3D view:            {view} (in the console page)")
     lines += [
         f"  API docs:           {settings.console_url()}docs",
         f"  Audit log:          {settings.data_dir / 'audit.jsonl'}",
@@ -162,10 +166,10 @@ def serve_app(
 
 def run(args: argparse.Namespace) -> int:
     check_port(args.host, args.port, "--port")
-    if not args.no_viewer:
+    if not args.no_viewer and args.viewer_port != 0:
         if args.viewer_port == args.port:
             raise UsageError("--viewer-port: must differ from --port")
-        check_port(args.host, args.viewer_port, "--viewer-port")
+        check_port("127.0.0.1", args.viewer_port, "--viewer-port")  # viser binds loopback only
     if not (args.loop_hz == args.loop_hz and 1.0 <= args.loop_hz <= 200.0):
         raise UsageError("--loop-hz: must be within 1 .. 200")
     settings, sources = build_settings(args, plant="sim")
