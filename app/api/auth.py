@@ -234,13 +234,21 @@ class ControlLease:
             return None
 
 
+RECENT_EVENTS = 12  # accepted entries kept for the consoles' announcements
+
+
 class AuditLog:
-    """Append-only JSONL file: one line per command (who, what, when, accepted/refused)."""
+    """Append-only JSONL file: one line per command (who, what, when, accepted/refused).
+
+    The newest accepted entries are also kept in memory (:meth:`recent`, without session ids:
+    a session appears as its tag) so every console can announce what somebody else changed."""
 
     def __init__(self, path: Path) -> None:
         self.path = path
         path.parent.mkdir(parents=True, exist_ok=True)
         self._lock = threading.Lock()
+        self._recent: list[dict[str, Any]] = []
+        self.version = 0  # counts accepted entries
 
     def record(
         self,
@@ -271,7 +279,25 @@ class AuditLog:
             fh.write(line + "\n")
             fh.flush()
             os.fsync(fh.fileno())
+            if accepted:
+                self.version += 1
+                shown = {
+                    "id": self.version,
+                    "wall_time_s": now,
+                    "name": entry["name"],
+                    "tag": session_tag(who.session) if who else None,
+                    "action": action,
+                    "reason": reason,
+                    "body": to_jsonable(body),
+                }
+                self._recent = [*self._recent[-(RECENT_EVENTS - 1) :], shown]
         return entry
+
+    def recent(self) -> list[dict[str, Any]]:
+        """The newest accepted entries, oldest first: id, wall_time_s, name, tag (of the
+        session), action, reason, body."""
+        with self._lock:
+            return list(self._recent)
 
     async def arecord(
         self,

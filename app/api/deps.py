@@ -34,7 +34,7 @@ from app.api.errors import CommandRefused, TickTimeout, VersionConflict
 from app.api.frames import FrameCache
 from app.api.settings import Settings
 from app.runtime.api import RuntimeAPI
-from controller.commands import CommandResult, OperatorCommand, Stop
+from controller.commands import CommandResult, OperatorCommand, SetTargets, Stop
 
 SESSION_HEADER = "X-Tether-Session"
 NAME_HEADER = "X-Tether-Name"
@@ -94,6 +94,23 @@ class Console:
     frames: FrameCache = field(default_factory=FrameCache)  # shared by the telemetry sockets
     acked_alarms: dict[str, str] = field(default_factory=dict)  # alarm_key -> who
     ack_version: int = 0
+    # the operator targets the core holds, as last accepted (the status does not carry them)
+    targets: dict[str, float | None] = field(
+        default_factory=lambda: {"gap_override_m": None, "max_line_speed_m_s": None}
+    )
+
+    def feed(self) -> tuple[int, dict[str, Any]]:
+        """What every console shows besides the state: the newest accepted commands (who
+        changed what: announcements) and the active operator targets; with its version."""
+        return self.audit.version, {"events": self.audit.recent(), "targets": dict(self.targets)}
+
+    def _note_targets(self, command: SetTargets) -> None:
+        if command.gap_override_m is not None:
+            self.targets["gap_override_m"] = float(command.gap_override_m)
+        if command.clear_gap_override:
+            self.targets["gap_override_m"] = None
+        if command.max_line_speed_m_s is not None:
+            self.targets["max_line_speed_m_s"] = float(command.max_line_speed_m_s)
 
     def acknowledge(self, key: str, who: Principal) -> None:
         """Shared acknowledgement of one alarm (kept bounded: oldest dropped)."""
@@ -131,6 +148,8 @@ class Console:
             await self.audit.arecord(who, action, body, False, 503, "no tick answered in time")
             raise TickTimeout("the control loop did not answer in time") from None
         status = 200 if result.accepted else 409
+        if result.accepted and isinstance(command, SetTargets):
+            self._note_targets(command)
         await self.audit.arecord(who, action, body, result.accepted, status, result.reason)
         if not result.accepted:
             raise CommandRefused(result.reason)

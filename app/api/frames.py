@@ -26,9 +26,11 @@ class FrameCache:
         lease: ControlLease,
         acked: dict[str, str],
         ack_version: int,
+        feed: tuple[int, dict[str, Any]] = (0, {}),
     ) -> str:
+        """``feed``: (version, fields) added to the frame (the console's events and targets)."""
         view = lease.view()
-        key = (snap.seq, view.holder_tag, view.requested_by, ack_version)
+        key = (snap.seq, view.holder_tag, view.requested_by, ack_version, feed[0])
         if key != self._key:
             shown = dataclasses.asdict(view)
             shown.pop("silent_s", None)  # changes every call: not part of a shared frame
@@ -40,6 +42,7 @@ class FrameCache:
                     "ts": snap.wall_time_s,
                     "state": state_dict(snap, acked),
                     "lease": shown,
+                    **feed[1],
                 },
                 allow_nan=False,
                 separators=(",", ":"),

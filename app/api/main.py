@@ -69,9 +69,9 @@ def default_runtime_factory(settings: Settings) -> RuntimeAPI:
         return build_hardware_runtime(
             settings.rig_config, clock=RealTimeClock(spin_s=settings.loop_spin_s)
         )
-    from app.runtime.factory import build_sim_runtime, default_scenario
+    from app.runtime.factory import build_sim_runtime, demo_scenario
 
-    scenario = default_scenario()
+    scenario = demo_scenario()
     table = cached_gap_table(scenario.vsystem, settings.data_dir / "cache")
     return build_sim_runtime(
         scenario=scenario,

@@ -214,6 +214,9 @@ class StateOut(BaseModel):
     flex_counts: int | None = Field(description="Raw flex sensor ADC counts.")
     flex_signal: float | None
     release_remaining_m: float | None
+    feeder_state: Literal["powered", "braked", "free-wheel", "unknown"] = Field(
+        "unknown", description="What the feeder does now: driven, braked, or unpowered."
+    )
     ages: AgesOut
     alarms: list[AlarmOut]
     loop: LoopOut
@@ -310,6 +313,19 @@ def alarm_key(code: str, since_t_s: float | None) -> str:
     return f"{code}@{since_t_s!r}"
 
 
+def feeder_state(snap: Any) -> str:
+    """powered / braked / free-wheel from the board's feedback and the mode (passive_taut:
+    driver disabled); unknown before the first feedback."""
+    fb = getattr(snap, "feeder", None)
+    if fb is None:
+        return "unknown"
+    if fb.brake_engaged:
+        return "braked"
+    if plain(snap.status.mode) == "passive_taut" and not snap.status.pwm_command:
+        return "free-wheel"
+    return "powered"
+
+
 def state_dict(snap: Any, acked: dict[str, str] | None = None) -> dict[str, Any]:
     """The `StateOut` fields of one runtime snapshot as plain JSON-safe values; ``acked`` maps
     acknowledged alarms (`alarm_key`) to who acknowledged them."""
@@ -339,6 +355,7 @@ def state_dict(snap: Any, acked: dict[str, str] | None = None) -> dict[str, Any]
         "flex_counts": None if s.flex_counts is None else int(s.flex_counts),
         "flex_signal": finite_or_none(s.flex_signal),
         "release_remaining_m": finite_or_none(s.release_remaining_m),
+        "feeder_state": feeder_state(snap),
         "ages": {
             "flex_s": finite_or_none(ages.flex_s),
             "feeder_s": finite_or_none(ages.feeder_s),

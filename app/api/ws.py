@@ -97,6 +97,7 @@ async def telemetry(websocket: WebSocket) -> None:
                     "session": who.session,
                     "session_tag": who.session_tag,
                     "name": who.name,
+                    **console.feed()[1],
                 },
                 allow_nan=False,
             )
@@ -117,7 +118,9 @@ async def telemetry(websocket: WebSocket) -> None:
             if snap.seq < next_seq - 1e-9:
                 continue  # not due yet at this rate: skip the tick
             await websocket.send_text(
-                cache.frame(snap, console.lease, console.acked_alarms, console.ack_version)
+                cache.frame(
+                    snap, console.lease, console.acked_alarms, console.ack_version, console.feed()
+                )
             )
             inflight += 1
             # phase-locked to the ticks: the next frame ticks_per_frame ticks after this one

@@ -44,6 +44,15 @@ def default_scenario(**changes: Any) -> PlantScenario:
     return scenarios.evaluation(**({"vehicle": "rov"} | changes))
 
 
+DEMO_START_LENGTH_M = 9.0  # the demo starts a few metres of slack out, well below the maximum
+
+
+def demo_scenario(**changes: Any) -> PlantScenario:
+    """The console's demo: :func:`default_scenario` with 9 m deployed (ROV 6 m out), so the
+    pilot starts with room to pay out and no length alarm."""
+    return default_scenario(**({"deployed_length_m": DEMO_START_LENGTH_M} | changes))
+
+
 def controller_config_for(
     scenario: PlantScenario, loop_hz: float, config: ControllerConfig | None = None
 ) -> ControllerConfig:

@@ -7,7 +7,7 @@ const $ = (id) => document.getElementById(id);
 
 export class ConfigEditor {
   constructor(say) {
-    this.say = say;
+    this.say = say; // (text, ok)
     this.version = null;
     this.config = null;
     $("config-load").onclick = () => this.load();

@@ -1,6 +1,17 @@
-// Simulation driving: keyboard and gamepad (browser Gamepad API) set-points, trajectories, current.
+// Simulation driving: keyboard and gamepad (browser Gamepad API) set-points, trajectories,
+// current, "reset simulation". Its answers go to the sim panel's own message line.
 
 const $ = (id) => document.getElementById(id);
+const AREA = "sim-message";
+
+/** "linear 12.3 / 70 s", or "linear done (70 s)" past its end; "" without a trajectory. */
+export function trajectoryText(sim) {
+  if (!sim || !sim.trajectory) return "";
+  const t = sim.trajectory_t_s, dur = sim.trajectory_duration_s;
+  if (dur !== null && dur !== undefined && t !== null && t !== undefined && t >= dur) return `${sim.trajectory} done (${dur.toFixed(0)} s)`;
+  const tt = t === null || t === undefined ? "—" : t.toFixed(1);
+  return `${sim.trajectory} ${tt} / ${dur === null || dur === undefined ? "—" : dur.toFixed(0)} s`;
+}
 const MAX_SPEED = 0.6; // m/s, the paper's trajectories stay below 0.35 m/s
 const SEND_PERIOD_MS = 200;
 
@@ -22,11 +33,15 @@ export class SimDriver {
     };
     $("trajectory-go").onclick = () => {
       const name = $("trajectory-select").value;
-      if (name) this.command(`trajectory ${name}`, "PUT", "/sim/rov", { kind: "trajectory", name });
+      if (name) this.command(`trajectory ${name}`, "PUT", "/sim/rov", { kind: "trajectory", name }, AREA);
     };
     $("current-go").onclick = () => {
       const x = Number($("current-x").value), y = Number($("current-y").value);
-      this.command("current", "PUT", "/sim/current", { current_m_s: [x, y, 0] });
+      this.command("current", "PUT", "/sim/current", { current_m_s: [x, y, 0] }, AREA);
+    };
+    $("sim-reset").onclick = async () => {
+      const r = await this.command("reset simulation", "POST", "/sim/reset", undefined, AREA);
+      if (r) { this.surge = 0; this.yawDeg = 0; $("surge-input").value = "0"; $("yaw-input").value = "0"; }
     };
     window.addEventListener("keydown", (e) => this.onKey(e));
     window.addEventListener("gamepadconnected", (e) => { this.gamepadIndex = e.gamepad.index; $("gamepad-status").textContent = `gamepad: ${e.gamepad.id.slice(0, 24)}`; });
@@ -88,6 +103,6 @@ export class SimDriver {
       depth_m: this.depth,
       yaw_rad: (this.yawDeg * Math.PI) / 180,
       sway_speed_m_s: 0,
-    });
+    }, AREA);
   }
 }

@@ -75,12 +75,10 @@ def test_operator_console_end_to_end(server: dict[str, Any], browser: Any) -> No
     page.wait_for_selector("#lease-release:not([hidden])")
     assert "you" in page.inner_text("#lease-status")
 
-    # the scenario starts at the maximum length: an alarm is listed with its time; ack it
-    page.wait_for_selector("#alarms button.ack", timeout=10000)
-    page.click("#alarms button.ack")
-    page.wait_for_function(
-        "() => document.getElementById('alarms').textContent.includes('ack: ada')"
-    )
+    # the demo starts a few metres out, below the maximum length, without a length alarm
+    start = page.evaluate("() => window.tetherctl.state")
+    assert start["length_m"] < 20.0, start["length_m"]
+    assert all(a["code"] != "length_max" for a in start["alarms"]), start["alarms"]
     page.select_option("#mode-select", "gap")
     page.click("#apply-mode")
     wait_state(page, "s.mode === 'gap'")
@@ -97,7 +95,7 @@ def test_operator_console_end_to_end(server: dict[str, Any], browser: Any) -> No
 
     # length mode converges to its target
     length0 = js_state(page, "length_m")
-    target = round(length0 - 1.5, 1)  # the scenario starts at the maximum length
+    target = round(length0 - 1.5, 1)
     page.select_option("#mode-select", "length")
     page.fill("#target-length", str(target))
     page.click("#apply-mode")
@@ -127,21 +125,37 @@ def test_operator_console_end_to_end(server: dict[str, Any], browser: Any) -> No
     grown = js_state(page, "length_m") - before
     assert abs(grown - 1.0) < 0.05, grown
 
-    # the configuration editor: load, change a gain, save (versioned, applied, persisted)
+    # the configuration editor (setup view): load, change a gain, save (versioned, applied,
+    # persisted)
+    page.click("#tab-setup")
     page.click("#config-load")
     page.wait_for_selector("#config-form input")
     page.fill('#config-form input[data-path=\'["gains","gap_kp_1_s"]\']', "2.5")
     page.click("#config-save")
     page.wait_for_function(
-        "() => document.getElementById('message').textContent.includes('config saved (version 1)')"
+        "() => document.getElementById('setup-message').textContent"
+        ".includes('config saved (version 1)')"
     )
     got = httpx.get(
         server["base"] + "/api/v1/config", headers={"Authorization": f"Bearer {VIEWER}"}
     ).json()
     assert got["version"] == 1 and got["config"]["gains"]["gap_kp_1_s"] == 2.5
 
+    # a minimum length just above the deployed one: the length_min alarm is listed with its
+    # time; acknowledge it (shared, stays)
+    low = round(js_state(page, "length_m") + 0.2, 1)
+    page.fill('#config-form input[data-path=\'["limits","min_length_m"]\']', str(low))
+    page.click("#config-save")
+    page.click("#tab-dive")
+    page.wait_for_selector("#alarms button.ack", timeout=10000)
+    assert "length_min" in page.inner_text("#alarms")
+    page.click("#alarms button.ack")
+    page.wait_for_function(
+        "() => document.getElementById('alarms').textContent.includes('ack: ada')"
+    )
+
     # plots and values are live; screenshot of the console
-    assert page.locator("#plots .uplot").count() == 4
+    assert page.locator(".uplot").count() == 4
     page.wait_for_timeout(500)
     page.screenshot(path=str(OUT / "console.png"), full_page=True)
     assert errors == []
@@ -149,23 +163,27 @@ def test_operator_console_end_to_end(server: dict[str, Any], browser: Any) -> No
 
 
 def test_viewer_token_cannot_command(server: dict[str, Any], browser: Any) -> None:
+    """A viewer's command controls are disabled with the reason shown: nothing is sent, so
+    nothing is refused after the click (issue 12, defect 8)."""
     context = browser.new_context()
     page = context.new_page()
+    forbidden: list[str] = []
+    page.on("response", lambda r: forbidden.append(r.url) if r.status == 403 else None)
     page.goto(server["base"] + f"/?token={VIEWER}")
     page.wait_for_selector("#link-status.pill-ok", timeout=15000)
     assert page.inner_text("#role") == "viewer"
-    assert page.is_hidden("#lease-take")
+    assert page.is_disabled("#lease-take")
     page.wait_for_function("() => document.querySelectorAll('#mode-select option').length > 5")
     mode_before = js_state(page, "mode")
-    target = "gap" if mode_before != "gap" else "hold"
-    page.select_option("#mode-select", target)
-    page.click("#apply-mode")
-    page.wait_for_function("() => document.getElementById('message').textContent.includes('403')")
+    assert page.is_disabled("#mode-select") and page.is_disabled("#apply-mode")
+    assert page.is_disabled("#release-arm")
+    assert "read only" in page.inner_text("#readonly-reason")
+    page.click("#apply-mode", force=True)
+    page.click("#release-arm", force=True)
     page.wait_for_timeout(300)
+    assert page.is_hidden("#release-confirm")
     assert js_state(page, "mode") == mode_before
-    page.click("#release-arm")
-    page.click("#release-confirm")
-    page.wait_for_function("() => document.getElementById('message').textContent.includes('403')")
+    assert forbidden == []
     context.close()
 
 
@@ -177,6 +195,7 @@ def test_3d_view_renders_through_the_console(server: dict[str, Any], browser: An
     page = context.new_page()
     page.goto(server["base"] + f"/?token={VIEWER}")
     page.wait_for_selector("#link-status.pill-ok", timeout=15000)
+    page.click("#view-toggle")  # collapsed until asked for
     page.wait_for_function("() => document.getElementById('viewer').src.includes('ticket=')")
     src = page.get_attribute("#viewer", "src") or ""
     assert src.startswith(server["base"] + "/viewer/?ticket=")

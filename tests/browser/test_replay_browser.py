@@ -76,6 +76,7 @@ def test_replay_in_the_console(server: dict[str, Any], browser: Any) -> None:
     for sel in COMMANDS:
         assert page.is_enabled(sel), sel
 
+    page.click("#tab-setup")  # recorded runs are in the setup view
     page.select_option("#replay-run", str(run_id))
     page.click("#replay-open")
     page.wait_for_selector("#replay-banner", state="visible")

@@ -9,8 +9,17 @@ from fastapi import APIRouter
 
 from app.api.deps import ConsoleDep, OperatorDep
 from app.api.errors import InvalidValue
-from app.api.schemas import ErrorOut, SetpointIn, SimAppliedOut, SimCurrentIn, SimRovIn, ThrustIn
+from app.api.schemas import (
+    CommandOut,
+    ErrorOut,
+    SetpointIn,
+    SimAppliedOut,
+    SimCurrentIn,
+    SimRovIn,
+    ThrustIn,
+)
 from app.runtime.api import NotSimulated
+from controller.commands import Mode, SetMode
 from controller.signals import RovSetpoint, RovThrust
 
 router = APIRouter(prefix="/sim", tags=["simulation"])
@@ -75,3 +84,29 @@ async def put_current(body: SimCurrentIn, console: ConsoleDep, who: OperatorDep)
         raise
     await console.audit.arecord(who, "sim.current", dump, True, 200)
     return SimAppliedOut(accepted=True, applied=dump)
+
+
+@router.post(
+    "/reset",
+    response_model=CommandOut,
+    responses=RESPONSES,
+    summary="Back to the start: ROV stopped, no current, cable to the start length",
+)
+async def reset(console: ConsoleDep, who: OperatorDep) -> CommandOut:
+    """The demo's "reset simulation": the simulated ROV stops (its trajectory too), the water
+    current goes to zero, and the feeder hauls in or pays out to the length it started with
+    (length mode, the core's limits apply), through the one command path (lease, audit)."""
+    try:
+        console.lease.ensure(who)
+        depth = console.runtime.latest().status.depth_m
+        await console.runtime.drive_rov(
+            RovSetpoint(0.0, depth if depth is not None else 1.0, 0.0, 0.0)
+        )
+        await console.runtime.set_current((0.0, 0.0, 0.0))
+    except Exception as exc:
+        await console.audit.arecord(who, "sim.reset", None, False, 409, str(exc))
+        raise
+    start_m = console.runtime.config().initial_length_m
+    cmd = SetMode(mode=Mode.LENGTH, target_length_m=start_m, source=who.name)
+    result = await console.command(who, "sim.reset", {"target_length_m": start_m}, cmd)
+    return CommandOut(accepted=result.accepted, reason=result.reason, t_s=result.t_s)
