@@ -2,8 +2,11 @@
 
 export const $ = (id) => document.getElementById(id);
 
-export const fmt = (v, digits = 3) =>
-  (v === null || v === undefined || Number.isNaN(v) ? "—" : Number(v).toFixed(digits));
+export const fmt = (v, digits = 3) => {
+  if (v === null || v === undefined || Number.isNaN(v)) return "—";
+  const s = Number(v).toFixed(digits);
+  return /^-0\.?0*$/.test(s) ? s.slice(1) : s; // no "-0.00"
+};
 
 export const ui = {
   info: null, // GET /info
