@@ -7,7 +7,21 @@
 import { api, rootUrl } from "./api.js";
 import { $, say, ui } from "./store.js";
 
-export const MAX_FPS = 2;
+export const MAX_FPS = 6;
+const MIN_FPS = 1;
+const TELEMETRY_FLOOR_HZ = 22; // below this many states shown per second the view slows down
+/** True when WebGL runs in software (SwiftShader, llvmpipe): then the frame renders at half its
+ * box in each direction and is scaled up (a quarter of the pixels to draw). */
+export function softwareWebGL() {
+  try {
+    const gl = document.createElement("canvas").getContext("webgl");
+    if (!gl) return true;
+    const ext = gl.getExtension("WEBGL_debug_renderer_info");
+    const r = ext ? String(gl.getParameter(ext.UNMASKED_RENDERER_WEBGL)) : "";
+    return /swiftshader|llvmpipe|software|softpipe/i.test(r);
+  } catch (_) { return true; }
+}
+export const RENDER_SCALE = softwareWebGL() ? 2 : 1;
 const KEY = "tetherctl.view3d";
 
 export class View3D {
@@ -19,6 +33,9 @@ export class View3D {
     this.onScreen = false;
     this.loaded = false;
     this.drawn = 0; // frames the view drew (bounded rate)
+    this.fps = 3; // adapted: the telemetry comes first
+    this.govern = { frames: 0, t: performance.now() };
+    setInterval(() => this.governor(), 2000);
     $("view-toggle").onclick = () => this.setOpen(!this.open);
     new IntersectionObserver((entries) => {
       for (const e of entries) this.onScreen = e.isIntersecting;
@@ -26,6 +43,7 @@ export class View3D {
     }).observe(this.panel);
     document.addEventListener("visibilitychange", () => this.showState());
     this.frame.addEventListener("load", () => this.throttle());
+    new ResizeObserver(() => this.fit()).observe($("viewer-box"));
   }
 
   /** After /info: the view's URL (relative to the console's root), or none at all. */
@@ -58,11 +76,33 @@ export class View3D {
     }, (err) => { this.loaded = false; say("message", `3D view: ${err.message}`, false); });
   }
 
+  /** Software WebGL draws on the page's own thread: slow the view down when the dive view
+   * renders fewer than TELEMETRY_FLOOR_HZ states per second, speed it up again when it can. */
+  governor() {
+    const now = performance.now();
+    const hz = ((ui.framesShown - this.govern.frames) * 1000) / (now - this.govern.t);
+    this.govern = { frames: ui.framesShown, t: now };
+    if (this.paused() || ui.link !== "live") return;
+    if (hz < TELEMETRY_FLOOR_HZ && this.fps > MIN_FPS) this.fps -= 1;
+    else if (hz > TELEMETRY_FLOOR_HZ + 1.5 && this.fps < MAX_FPS) this.fps += 1;
+    this.showState();
+  }
+
+  /** The frame at 1/RENDER_SCALE of its box, scaled up (a quarter of the pixels to draw). */
+  fit() {
+    const box = $("viewer-box");
+    const w = box.clientWidth, h = box.clientHeight;
+    if (!w || !h) return;
+    this.frame.style.width = `${Math.ceil(w / RENDER_SCALE)}px`;
+    this.frame.style.height = `${Math.ceil(h / RENDER_SCALE)}px`;
+    this.frame.style.transform = `scale(${RENDER_SCALE})`;
+  }
+
   paused() { return !this.open || !this.onScreen || document.hidden; }
 
   showState() {
     const el = $("view-state");
-    el.textContent = !this.open ? "off" : this.paused() ? "paused" : `≤ ${MAX_FPS} fps`;
+    el.textContent = !this.open ? "off" : this.paused() ? "paused" : `≤ ${this.fps} fps`;
     if (ui.view3d !== this) ui.view3d = this;
   }
 
@@ -77,7 +117,7 @@ export class View3D {
     let last = 0;
     const pump = () => {
       const now = performance.now();
-      if (queue.length && !this.paused() && now - last >= 1000 / MAX_FPS - 2) {
+      if (queue.length && !this.paused() && now - last >= 1000 / this.fps - 2) {
         last = now;
         this.drawn += 1;
         const run = queue.splice(0, queue.length);
