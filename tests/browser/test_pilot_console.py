@@ -367,6 +367,38 @@ def test_trajectory_status_stops_at_its_end(server: dict[str, Any], browser: Any
     page.context.close()
 
 
+# --------------------------------------------------------------- defect 13: the demo
+
+
+def test_demo_hints_and_reset_simulation(server: dict[str, Any], browser: Any) -> None:
+    bob_lets_go(server)
+    page = open_console(browser, server)
+    # first-run hints: take control -> gap mode -> a trajectory; dismissed for good
+    assert page.is_visible("#hints")
+    hint = page.inner_text("#hints")
+    assert "Take control" in hint and "gap" in hint and "trajectory" in hint
+    page.click("#hints-close")
+    page.reload()
+    page.wait_for_selector("#link-status.pill-ok", timeout=20000)
+    page.wait_for_timeout(500)
+    assert page.is_hidden("#hints")
+    take_control(page)
+    page.select_option("#mode-select", "length")
+    page.fill("#target-length", "11")
+    page.click("#apply-mode")
+    page.wait_for_function("() => window.tetherctl.state.length_m > 10.5", timeout=20000)
+    page.click("#sim-reset")
+    wait_text(page, "#sim-message", "reset simulation: accepted")
+    page.wait_for_function(
+        "() => { const s = window.tetherctl.state; return s.mode === 'length'"
+        " && Math.abs(s.target_length_m - 9.0) < 1e-6 && Math.abs(s.length_m - 9.0) < 0.05; }",
+        timeout=20000,
+    )
+    sim = api(server, "GET", "/state").json()["sim"]
+    assert sim["trajectory"] is None and sim["current_m_s"] == [0.0, 0.0, 0.0]
+    page.context.close()
+
+
 # --------------------------------------------------------------- defect 7: restart
 
 
