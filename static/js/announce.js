@@ -24,7 +24,8 @@ export function eventText(e, me) {
     }
     case "release": return { text: `cable release ${b.length_m} m by ${who}`, level: "warn" };
     case "lease.take": {
-      const fromMe = /taken over from/.test(e.reason || "") && ui.lease && ui.lastHolderTag === me.sessionTag;
+      // events come before the frame's lease: the holder shown is still the one taken from
+      const fromMe = (ui.lease && ui.lease.holder_tag === me.sessionTag) || ui.lastHolderTag === me.sessionTag;
       if (/taken over from/.test(e.reason || "")) return { text: `${who} took over control${fromMe ? " from you" : ` (${e.reason})`}`, level: "critical" };
       return { text: `${who} took control`, level: "info" };
     }

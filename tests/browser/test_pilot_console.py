@@ -195,7 +195,7 @@ def test_changes_made_elsewhere_are_announced(server: dict[str, Any], browser: A
 
     # a takeover
     assert api(server, "POST", "/lease", json={"force": True}).status_code == 200
-    wait_text(page, "#announcements", "bob took over control")
+    wait_text(page, "#announcements", "bob took over control from you")
     assert page.is_visible("#lease-take") or page.is_visible("#lease-force")
 
     # bob sets gap mode, then falls silent: his lease expires, the feeder holds
