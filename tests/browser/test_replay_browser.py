@@ -91,6 +91,10 @@ def test_replay_in_the_console(server: dict[str, Any], browser: Any) -> None:
     for sel in COMMANDS:
         assert page.is_disabled(sel), sel
     assert page.is_enabled("#stop-btn") and page.inner_text("#stop-btn") == "STOP (LIVE)"
+    # run time as mm:ss and the recorded wall-clock time (issue 12)
+    page.wait_for_function(
+        "() => /^\\d+:\\d\\d · recorded /.test(document.getElementById('replay-clock').textContent)"
+    )
 
     # x2: the gap shown is the recorded one at the time shown, while it plays
     page.select_option("#replay-speed", "2")
