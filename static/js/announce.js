@@ -97,7 +97,10 @@ export class Announcer {
     if (!events) return;
     const maxId = events.reduce((m, e) => Math.max(m, e.id), 0);
     if (this.seenId === null) { this.seenId = maxId; return; }
-    for (const e of events) if (e.id > this.seenId) this.recent.push({ ...e, seenMs: performance.now() });
+    // events that can explain a feeder change (driving the simulated ROV cannot)
+    for (const e of events) {
+      if (e.id > this.seenId && !/^sim\.(rov|current)$/.test(e.action)) this.recent.push({ ...e, seenMs: performance.now() });
+    }
     for (const e of newEvents(events, this.seenId, this.me())) {
       const a = eventText(e, this.me());
       if (a) this.add(a, e.wall_time_s);
