@@ -1,14 +1,15 @@
 // The 3D view (viser, through the console's port at /viewer/ with a single-use ticket) never
 // costs telemetry: it is collapsed until asked for (the choice is remembered), unloaded when
-// collapsed, paused when off-screen or when the tab is hidden, and its drawing is bounded to
-// MAX_FPS (the frame is same-origin: its requestAnimationFrame is wrapped). Software WebGL on
-// the page's own thread otherwise starves the dive view.
+// collapsed, paused when off-screen or when the tab is hidden, and its drawing is bounded
+// (MAX_FPS) and slowed down, to one frame in 4 s at worst, while the dive view renders fewer
+// than 22 states/s: the frame is same-origin, its requestAnimationFrame is wrapped. Software
+// WebGL otherwise starves the page (its frames are drawn on the page's own renderer).
 
 import { api, rootUrl } from "./api.js";
 import { $, say, ui } from "./store.js";
 
-export const MAX_FPS = 6;
-const MIN_FPS = 1;
+const FPS_STEPS = [0.25, 0.5, 1, 2, 3, 4, 6]; // frames/s the view may draw
+export const MAX_FPS = FPS_STEPS[FPS_STEPS.length - 1];
 const TELEMETRY_FLOOR_HZ = 22; // below this many states shown per second the view slows down
 /** True when WebGL runs in software (SwiftShader, llvmpipe): then the frame renders at half its
  * box in each direction and is scaled up (a quarter of the pixels to draw). */
@@ -33,7 +34,8 @@ export class View3D {
     this.onScreen = false;
     this.loaded = false;
     this.drawn = 0; // frames the view drew (bounded rate)
-    this.fps = 3; // adapted: the telemetry comes first
+    this.step = 3; // index in FPS_STEPS, adapted: the telemetry comes first
+    this.fps = FPS_STEPS[this.step];
     this.govern = { frames: 0, t: performance.now() };
     setInterval(() => this.governor(), 2000);
     $("view-toggle").onclick = () => this.setOpen(!this.open);
@@ -83,8 +85,9 @@ export class View3D {
     const hz = ((ui.framesShown - this.govern.frames) * 1000) / (now - this.govern.t);
     this.govern = { frames: ui.framesShown, t: now };
     if (this.paused() || ui.link !== "live") return;
-    if (hz < TELEMETRY_FLOOR_HZ && this.fps > MIN_FPS) this.fps -= 1;
-    else if (hz > TELEMETRY_FLOOR_HZ + 1.5 && this.fps < MAX_FPS) this.fps += 1;
+    if (hz < TELEMETRY_FLOOR_HZ && this.step > 0) this.step -= 1;
+    else if (hz > TELEMETRY_FLOOR_HZ + 1.5 && this.step < FPS_STEPS.length - 1) this.step += 1;
+    this.fps = FPS_STEPS[this.step];
     this.showState();
   }
 

@@ -56,10 +56,13 @@ def test_telemetry_rate_with_the_3d_view_on_screen(server: str, browser: Any) ->
     page.click("#view-toggle")
     page.locator("#view-panel").scroll_into_view_if_needed()
     page.frame_locator("#viewer").locator("canvas").first.wait_for(timeout=30000)
-    page.wait_for_timeout(6000)  # the view's start-up (shaders, first scene), its rate settles
+    # the view draws (its websocket is through, the scene moves), then its rate settles
+    page.frame_locator("#viewer").get_by_text("View only").wait_for(timeout=30000)
+    page.wait_for_function("() => window.tetherctl.view3d.drawn > 3", timeout=30000)
+    page.wait_for_timeout(6000)  # the governor's 2 s steps
     assert page.inner_text("#view-state").startswith("≤")
     drawn0 = page.evaluate("() => window.tetherctl.view3d.drawn")
-    with_view = rate(page, 6.0)
+    with_view = rate(page, 8.0)
     drawn = page.evaluate("() => window.tetherctl.view3d.drawn") - drawn0
     # a click while the view draws: answered at once
     t0 = time.monotonic()
@@ -75,10 +78,11 @@ def test_telemetry_rate_with_the_3d_view_on_screen(server: str, browser: Any) ->
     page.screenshot(path=str(OUT / "dive-3d-1920x1080.png"))
     print(
         f"\nstates shown/s: {base_rate:.1f} without the 3D view, {with_view:.1f} with it on screen"
-        f" (view drew {drawn / 6.0:.1f} frames/s); STOP clicks answered in"
+        f" (view drew {drawn / 8.0:.2f} frames/s); STOP clicks answered in"
         f" {first * 1000:.0f} and {second * 1000:.0f} ms"
     )
     assert with_view >= 20.0, with_view
+    assert drawn >= 1, "the 3D view did not draw while on screen: nothing was measured"
     assert first < 1.0 and second < 1.0, (first, second)
 
     # off-screen: paused (no drawing)
