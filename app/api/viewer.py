@@ -157,15 +157,15 @@ class ViewerTicketOut(BaseModel):
     response_model=ViewerTicketOut,
     summary="A short-lived, single-use ticket that opens the 3D view (viewer or operator)",
 )
-def viewer_ticket(request: Request, who: PrincipalDep) -> dict[str, Any]:
+def viewer_ticket(request: Request, who: PrincipalDep) -> ViewerTicketOut:
     console, _ = _running(request)
     ticket = request.app.state.viewer_door.issue(who.role)
     base = console.settings.resolved_viewer_url()
-    return {
-        "ticket": ticket,
-        "expires_in_s": TICKET_TTL_S,
-        "url": base + ("&" if "?" in base else "?") + "ticket=" + ticket,
-    }
+    return ViewerTicketOut(
+        ticket=ticket,
+        expires_in_s=TICKET_TTL_S,
+        url=base + ("&" if "?" in base else "?") + "ticket=" + ticket,
+    )
 
 
 def _fetch(url: str, gzip: bool) -> tuple[int, bytes, str, str]:

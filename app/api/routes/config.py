@@ -184,16 +184,16 @@ def build_router(config_type: Any) -> APIRouter:
     }
 
     @router.get("/config", response_model=ConfigOut, summary="Controller gains and limits")
-    def get_config(console: ConsoleDep, who: PrincipalDep) -> dict[str, Any]:
+    def get_config(console: ConsoleDep, who: PrincipalDep) -> ConfigOut:
         del who
-        return {
-            "version": console.config_store.version,
-            "config": config_dict(adapter, console.runtime.config()),
-        }
+        return ConfigOut(
+            version=console.config_store.version,
+            config=config_dict(adapter, console.runtime.config()),
+        )
 
     async def apply(
         console: Any, who: Any, version: int, audit_body: dict[str, Any], document: Any
-    ) -> dict[str, Any]:
+    ) -> ConfigOut:
         """Lease, version, the rules, the core, then persist; every refusal audited."""
         store = console.config_store
         async with store.lock:
@@ -201,7 +201,7 @@ def build_router(config_type: Any) -> APIRouter:
                 console.lease.ensure(who)
                 store.check_version(version)
             except Exception as exc:
-                console.audit.record(who, "config", audit_body, False, 409, str(exc))
+                await console.audit.arecord(who, "config", audit_body, False, 409, str(exc))
                 raise
             running = console.runtime.config()
             if callable(document):  # a patch: merged onto the configuration now in force
@@ -209,22 +209,22 @@ def build_router(config_type: Any) -> APIRouter:
             try:
                 config = rules.parse(document, running)
             except ConfigRefused as exc:
-                console.audit.record(who, "config", audit_body, False, 422, str(exc))
+                await console.audit.arecord(who, "config", audit_body, False, 422, str(exc))
                 raise _as_request_error(exc) from None
             try:
                 result = await console.runtime.update_config(config)
             except TimeoutError:
-                console.audit.record(who, "config", audit_body, False, 503, "timeout")
+                await console.audit.arecord(who, "config", audit_body, False, 503, "timeout")
                 raise TickTimeout("the control loop did not apply the config in time") from None
             if not result.accepted:
-                console.audit.record(who, "config", audit_body, False, 422, result.reason)
+                await console.audit.arecord(who, "config", audit_body, False, 422, result.reason)
                 if "not running" in result.reason:
                     raise CommandRefused(result.reason)
                 raise InvalidValue(("config",), result.reason)
             as_dict = config_dict(adapter, config)
             store.save(version + 1, as_dict)
-            console.audit.record(who, "config", {**audit_body, "config": as_dict}, True, 200)
-            return {"version": store.version, "config": as_dict}
+            await console.audit.arecord(who, "config", {**audit_body, "config": as_dict}, True, 200)
+            return ConfigOut(version=store.version, config=as_dict)
 
     @router.put(
         "/config",
@@ -232,7 +232,7 @@ def build_router(config_type: Any) -> APIRouter:
         responses=answers,
         summary="Replace the configuration (complete document; applied between ticks, persisted)",
     )
-    async def put_config(body: body_model, console: ConsoleDep, who: OperatorDep) -> dict[str, Any]:  # type: ignore[valid-type]
+    async def put_config(body: body_model, console: ConsoleDep, who: OperatorDep) -> ConfigOut:  # type: ignore[valid-type]
         version: int = body.version  # type: ignore[attr-defined]
         document = body.config.model_dump()  # type: ignore[attr-defined]
         return await apply(console, who, version, {"version": version}, document)
@@ -256,7 +256,7 @@ def build_router(config_type: Any) -> APIRouter:
         body: patch_model,  # type: ignore[valid-type]
         console: ConsoleDep,
         who: OperatorDep,
-    ) -> dict[str, Any]:
+    ) -> ConfigOut:
         version: int = body.version  # type: ignore[attr-defined]
         patch: dict[str, Any] = body.config  # type: ignore[attr-defined]
         audit_body = {"version": version, "patch": patch}
