@@ -8,9 +8,7 @@ from __future__ import annotations
 
 import asyncio
 import json
-import os
 import re
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any
@@ -33,6 +31,7 @@ from app.api.edge import bearer_token
 from app.api.errors import CommandRefused, TickTimeout, VersionConflict
 from app.api.frames import FrameCache
 from app.api.settings import Settings
+from app.fileio import atomic_write_text
 from app.runtime.api import RuntimeAPI
 from controller.commands import CommandResult, OperatorCommand, Stop
 
@@ -58,19 +57,8 @@ class ConfigStore:
 
     def save(self, version: int, config: dict[str, Any]) -> None:
         """Write-then-rename: a crash leaves either the old or the new file, never half."""
-        self.path.parent.mkdir(parents=True, exist_ok=True)
         payload = json.dumps({"version": version, "config": config}, indent=2, allow_nan=False)
-        fd, tmp = tempfile.mkstemp(prefix=".config-", suffix=".json", dir=self.path.parent)
-        try:
-            with os.fdopen(fd, "w", encoding="utf-8") as fh:
-                fh.write(payload + "\n")
-                fh.flush()
-                os.fsync(fh.fileno())
-            os.replace(tmp, self.path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
+        atomic_write_text(self.path, payload + "\n")
         self.version = version
 
     def check_version(self, given: int) -> None:

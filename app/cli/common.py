@@ -43,6 +43,6 @@ def add_command(
 
 def print_json(value: Any, indent: int | None = 2) -> None:
     """``--json``: one JSON document on stdout (NaN and inf as null)."""
-    from app.evaluation.report import jsonable
+    from app.jsonable import to_jsonable
 
-    print(json.dumps(jsonable(value), indent=indent, allow_nan=False))
+    print(json.dumps(to_jsonable(value), indent=indent, allow_nan=False))

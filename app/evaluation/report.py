@@ -9,9 +9,8 @@ import math
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from app.evaluation.claims import conclusions
+from app.jsonable import to_jsonable
 
 REPORT_FORMAT = "tetherctl.evaluation.v1"
 
@@ -57,17 +56,6 @@ def summary_markdown(runs: dict[str, dict[str, dict[str, float]]]) -> str:
     return "\n".join(lines)
 
 
-def jsonable(x: Any) -> Any:
-    """Plain JSON values: numpy floats to float, NaN and inf to None, tuples to lists."""
-    if isinstance(x, dict):
-        return {k: jsonable(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [jsonable(v) for v in x]
-    if isinstance(x, float | np.floating):
-        return float(x) if math.isfinite(x) else None
-    return x
-
-
 def write_report(
     out_dir: Path,
     runs: dict[str, dict[str, dict[str, float]]],
@@ -77,7 +65,7 @@ def write_report(
 ) -> dict[str, Any]:
     """Write report.json and report.md; returns the JSON document (as written)."""
     concl = conclusions(runs)
-    doc: dict[str, Any] = jsonable(
+    doc: dict[str, Any] = to_jsonable(
         {
             "format": REPORT_FORMAT,
             "meta": meta,
