@@ -310,12 +310,18 @@ def test_sim_controls_drive_the_rov_and_the_current(client: TestClient) -> None:
 
 
 def test_alarms_are_acknowledged_for_everybody(client: TestClient) -> None:
-    s = wait_for(lambda: (x := state(client, VW))["alarms"] and x)
-    alarm = s["alarms"][0]
-    assert alarm["acknowledged_by"] is None
-    body = {"code": alarm["code"], "since_t_s": alarm["since_t_s"]}
-    assert client.post("/api/v1/alarms/ack", json=body, headers=VW).status_code == 403
-    r = client.post("/api/v1/alarms/ack", json=body, headers=OP)
+    for _attempt in range(20):  # an alarm may clear between reading it and acknowledging it
+        s = wait_for(lambda: (x := state(client, VW))["alarms"] and x)
+        alarm = s["alarms"][0]
+        assert alarm["acknowledged_by"] is None
+        body = {"code": alarm["code"], "since_t_s": alarm["since_t_s"]}
+        assert client.post("/api/v1/alarms/ack", json=body, headers=VW).status_code == 403
+        r = client.post("/api/v1/alarms/ack", json=body, headers=OP)
+        if r.status_code == 200:
+            break
+        assert r.status_code == 422, r.text  # then it must really be gone
+        still = [(a["code"], a["since_t_s"]) for a in state(client, VW)["alarms"]]
+        assert (alarm["code"], alarm["since_t_s"]) not in still, (r.text, still)
     assert r.status_code == 200, r.text
     seen = state(client, OP_B)["alarms"]
     assert [a["acknowledged_by"] for a in seen if a["code"] == alarm["code"]] == ["alice"]
