@@ -95,32 +95,10 @@ def test_hardware_never_builds_or_runs_control() -> None:
 
 CYCLE_PACKAGES = ("app", "controller", "hardware")
 
-# Cycles known on main when this check was added, outside hardware/sim. Each entry is the set
-# of modules of one cycle (a strongly connected component of the import graph). The integrator
-# empties this list; a cycle not listed here, a listed one that grew, or a listed one that no
-# longer exists fails the test. hardware/sim may have none.
-KNOWN_CYCLES: list[frozenset[str]] = [
-    # app.cli.main runs each sub-command module by name (importlib, its COMMANDS table; bench.py
-    # does the same with its TARGETS) and every sub-command imports UsageError back from
-    # app.cli.main (at module level or inside run()). For the thin-CLI work of issue 15: e.g.
-    # UsageError in a module of its own below both.
-    frozenset(
-        {
-            "app.cli.main",
-            "app.cli.bench",
-            "app.cli.bench_loop",
-            "app.cli.calibrate",
-            "app.cli.demo",
-            "app.cli.design",
-            "app.cli.emulate",
-            "app.cli.evaluate",
-            "app.cli.mission",
-            "app.cli.runs",
-            "app.cli.serve",
-            "app.cli.simulate",
-        }
-    ),
-]
+# Cycles allowed (each entry the set of modules of one strongly connected component of the
+# import graph). None: the CLI dispatcher's cycle went with issue 15's thin CLI. A cycle that
+# is not listed fails the test, and so does a listed one that no longer exists.
+KNOWN_CYCLES: list[frozenset[str]] = []
 
 
 def module_name(path: Path, root: Path = ROOT) -> str:

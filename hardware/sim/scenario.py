@@ -11,6 +11,7 @@ import typing
 from pathlib import Path
 from typing import Any
 
+from controller.config import declared_bounds
 from controller.params import BallastParams, BuoyParams, FeederParams, TetherParams, WaterParams
 from controller.signals import RovCommand, RovSetpoint, RovThrust
 from controller.tomlfile import TomlFileError, parse_toml
@@ -123,6 +124,11 @@ def _build(table: str, cls: type, data: object) -> Any:
         elif isinstance(default, float) or default is None:
             check_number(full, value)
             value = float(value)
+        if cls is FeederParams:  # the feeder's bounds are declared once, on FeederParams
+            try:
+                declared_bounds(FeederParams)[key].check(full, value)
+            except ValueError as exc:
+                raise ScenarioError(str(exc)) from None
         kwargs[key] = value
     try:
         return cls(**kwargs)

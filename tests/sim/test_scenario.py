@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from controller.config import declared_bounds
 from controller.params import (
     BallastParams,
     BuoyParams,
@@ -313,7 +314,23 @@ def test_every_number_of_the_scenario_and_its_tables_has_a_declared_range() -> N
     own = {"rov", "flex"}
     keys = [key for key, _ in number_keys() if key.split(".")[0] not in own]
     keys = [k for k in keys if "[" not in k]  # vectors and scripts: checked below
-    assert [k for k in keys if k not in RANGES] == []
+    feeder = {f"feeder.{name}" for name in declared_bounds(FeederParams)}  # declared there
+    assert [k for k in keys if k not in RANGES and k not in feeder] == []
+
+
+@pytest.mark.parametrize("name", sorted(declared_bounds(FeederParams)))
+def test_a_feeder_number_outside_its_declared_bound_is_refused(tmp_path: Path, name: str) -> None:
+    """The feeder's bounds come from FeederParams' declarations (one place for the rig file,
+    the scenario and the REST configuration)."""
+    bound = declared_bounds(FeederParams)[name]
+    assert bound.lo is not None and bound.hi is not None
+    for value in (bound.lo - max(1.0, abs(bound.lo)), bound.hi + max(1.0, abs(bound.hi))):
+        literal = repr(int(value)) if bound.kind is int else repr(float(value))
+        with pytest.raises(ScenarioError, match=re.escape(f"feeder.{name} must be")):
+            load_scenario(_write(tmp_path, f"[feeder]\n{name} = {literal}\n"))
+    if bound.lo_open:  # the open end itself is refused too
+        with pytest.raises(ScenarioError, match=re.escape(f"feeder.{name} must be")):
+            load_scenario(_write(tmp_path, f"[feeder]\n{name} = {float(bound.lo)!r}\n"))
 
 
 @pytest.mark.parametrize("key", sorted(RANGES))
