@@ -150,9 +150,14 @@ def test_operator_console_end_to_end(server: dict[str, Any], browser: Any) -> No
     page.wait_for_selector("#alarms button.ack", timeout=10000)
     assert "length_min" in page.inner_text("#alarms")
     page.click("#alarms button.ack")
-    page.wait_for_function(
-        "() => document.getElementById('alarms').textContent.includes('ack: ada')"
-    )
+    try:
+        page.wait_for_function(
+            "() => document.getElementById('alarms').textContent.includes('ack: ada')"
+        )
+    except Exception as exc:
+        raise AssertionError(
+            f"alarms: {page.inner_text('#alarms')!r}; message: {page.inner_text('#message')!r}"
+        ) from exc
 
     # plots and values are live; screenshot of the console
     assert page.locator(".uplot").count() == 4
