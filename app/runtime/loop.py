@@ -14,6 +14,7 @@ Nothing else in tetherctl touches the drivers while the loop runs.
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Protocol
@@ -71,7 +72,8 @@ class LoopTimer:
 
     Period jitter is the lateness of a tick's start after its absolute deadline (always >= 0
     for a real-time clock, exactly 0 in lock-step); tick compute is the time from the start of
-    a tick to the end of its writes and publication.
+    a tick to the end of its writes and publication. ``record`` (the loop's thread) and
+    ``stats`` (any thread) may run concurrently: ``stats`` summarises a copy.
     """
 
     def __init__(self, loop_hz: float, window: int = 2048) -> None:
@@ -82,21 +84,24 @@ class LoopTimer:
         self._compute_ms = np.zeros(window)
         self._n = 0  # samples ever recorded
         self._window = window
+        self._lock = threading.Lock()
 
     def record(self, lateness_s: float, compute_s: float) -> None:
-        i = self._n % self._window
-        self._lateness_ms[i] = max(lateness_s, 0.0) * 1e3
-        self._compute_ms[i] = max(compute_s, 0.0) * 1e3
-        self._n += 1
+        with self._lock:
+            i = self._n % self._window
+            self._lateness_ms[i] = max(lateness_s, 0.0) * 1e3
+            self._compute_ms[i] = max(compute_s, 0.0) * 1e3
+            self._n += 1
 
     def stats(self, ticks: int, overruns: int, tick_errors: int = 0) -> LoopStats:
-        n = min(self._n, self._window)
+        with self._lock:
+            n = min(self._n, self._window)
+            late = self._lateness_ms[:n].copy()
+            comp = self._compute_ms[:n].copy()
         if n == 0:
             return LoopStats(
                 self.loop_hz, ticks, overruns, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, tick_errors=tick_errors
             )
-        late = self._lateness_ms[:n]
-        comp = self._compute_ms[:n]
         lp50, lp99 = np.percentile(late, (50.0, 99.0))
         cp50, cp99 = np.percentile(comp, (50.0, 99.0))
         return LoopStats(
