@@ -1,15 +1,19 @@
 """`build_sim_runtime()`: the simulated plant wired to the core and the runtime in one call.
 
-PlantScenario -> Plant (seeded) -> SimRig; GapSpeedTable (the steady-state model of Section 2.3,
-tabulated once per V-system design and cached); FlexChain with the default calibration
-(Section 4.1); FeederController (Figure 14); Runtime. Used by ``tetherctl demo``, the evaluation
-and the tests.
+PlantScenario -> Plant (seeded) -> SimRig and its SimControls; GapSpeedTable (the steady-state
+model of Section 2.3, tabulated once per V-system design and cached); FlexChain with the default
+calibration (Section 4.1); FeederController (Figure 14); Runtime. Used by ``tetherctl demo``, the
+evaluation and the tests. On a real-time clock the plant's numba kernels are compiled (or loaded
+from numba's cache) before the Runtime exists (:func:`warm_up_plant`), so the first ticks are
+not late.
 """
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import functools
+import logging
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -19,6 +23,7 @@ import numpy as np
 
 from app.runtime.clock import Clock, LockstepClock, RealTimeClock
 from app.runtime.runtime import Runtime
+from app.runtime.sim import SimControls
 from controller.commands import Mode
 from controller.config import ControllerConfig
 from controller.params import VSystemParams
@@ -31,6 +36,8 @@ from hardware.sim import scenario as scenarios
 from hardware.sim.plant import Plant
 from hardware.sim.rig import SimRig
 from hardware.sim.scenario import PlantScenario
+
+log = logging.getLogger(__name__)
 
 
 @functools.lru_cache(maxsize=8)
@@ -58,6 +65,18 @@ def controller_config_for(
     )
 
 
+def warm_up_plant(plant: Plant, steps: int = 3, dt_s: float = 0.04) -> float:
+    """Step a throwaway copy of ``plant`` so that numba compiles (or loads from its cache) the
+    kernels the plant calls, before any clock starts; the plant itself is untouched. Returns
+    the seconds it took (a cold numba cache: tens of seconds; a warm one: tens of ms)."""
+    t0 = time.perf_counter()
+    scratch = copy.deepcopy(plant)
+    for _ in range(steps):
+        scratch.advance_to(scratch.t_s + dt_s)
+        scratch.snapshot()
+    return time.perf_counter() - t0
+
+
 def build_sim_runtime(
     *,
     scenario: PlantScenario | None = None,
@@ -76,13 +95,14 @@ def build_sim_runtime(
 
     ``clock`` wins over ``lockstep`` (True: :class:`LockstepClock`, False: real time). The
     controller's configuration is matched to the scenario (:func:`controller_config_for`).
+    On a real-time clock the plant's kernels are compiled first (:func:`warm_up_plant`).
     """
     s = scenario if scenario is not None else default_scenario()
     plant = Plant(s, np.random.default_rng(seed))
-    rig: Rig = SimRig(plant)
+    rig = SimRig(plant)
     table = gap_table if gap_table is not None else gap_table_for(s.vsystem)
     if flex is None:  # the chain matched to the plant's sensor model (default calibration)
-        sensor = getattr(plant, "flex", None)
+        sensor = plant.flex
         flex = sensor.params.chain_config() if sensor is not None else FlexChainConfig()
     chain = FlexChain(flex)
     controller = FeederController(
@@ -90,8 +110,17 @@ def build_sim_runtime(
     )
     if clock is None:
         clock = LockstepClock() if lockstep else RealTimeClock()
+    if not clock.lockstep:
+        took_s = warm_up_plant(plant, dt_s=1.0 / loop_hz)
+        log.info("plant kernels ready in %.2f s (numba compile or cache load)", took_s)
     return Runtime(
-        rig, controller, loop_hz, clock, plant_snapshots=plant_snapshots, stats_window=stats_window
+        rig,
+        controller,
+        loop_hz,
+        clock,
+        sim=SimControls(rig, plant_view=plant.snapshot),
+        plant_snapshots=plant_snapshots,
+        stats_window=stats_window,
     )
 
 

@@ -1,13 +1,24 @@
 """`Runtime`: the fixed-rate loop over a `Rig`, implementing :class:`app.runtime.api.RuntimeAPI`.
 
 It owns timing (absolute deadlines, overrun counting, :class:`~app.runtime.api.LoopStats`),
-fail-safes (an exception inside a tick is caught, counted, logged and the feeder held; stop
-always leaves the feeder in hold and closes the drivers), the mailbox of operator commands,
-the latest-value simulation controls and the conflated publication of snapshots.
+fail-safes (an exception inside a tick is caught, counted, logged and the feeder held; a loop
+that dies holds the feeder; stop always leaves the feeder in hold and closes the drivers), the
+mailbox of operator commands and the conflated publication of snapshots.
+
+Where the loop runs (docs/runtime.md, "Isolation"):
+
+* **real time** (``RealTimeClock``): in its own thread, ``tetherctl-loop``, on an event loop of
+  its own. Nothing the edges do on their event loop (request parsing, JSON encoding, the audit
+  log's fsync, the config file, websockets, the 3D view) delays a tick. The edges talk to it
+  through the thread-safe mailbox and the latest snapshot; futures are resolved and
+  subscribers woken on the edges' loop (``loop.call_soon_threadsafe``); observers are called
+  in the loop's thread.
+* **lock-step** (``LockstepClock``) and :meth:`Runtime.run_ticks`: inline, on the caller's
+  event loop, so evaluations and tests are deterministic and give the real-time numbers.
 
 The same loop runs over the simulated plant and over hardware drivers: only the
-:class:`hardware.interfaces.Rig` protocol is used, plus, on simulated rigs, ``rig.drive()``,
-``rig.set_current()`` and ``rig.snapshot()`` when present.
+:class:`hardware.interfaces.Rig` protocol is used. Simulation-only controls are a separate
+object, :class:`app.runtime.sim.SimControls`, given to simulated runtimes only.
 """
 
 from __future__ import annotations
@@ -17,6 +28,7 @@ import contextlib
 import dataclasses
 import logging
 import math
+import threading
 import time
 from collections.abc import Callable, Mapping
 from typing import TYPE_CHECKING, Any, Literal, Protocol
@@ -25,31 +37,26 @@ from app.runtime.api import (
     LoopStats,
     NotSimulated,
     RuntimeSnapshot,
-    SimState,
     SubscriptionClosed,
 )
 from app.runtime.clock import Clock, DeadlineSchedule, RealTimeClock
 from app.runtime.loop import LoopTimer, TickController, TickFrame, run_tick
-from app.runtime.mailbox import Latest, Mailbox
+from app.runtime.mailbox import Latest, Mailbox, resolve
+from app.runtime.sim import SimControls, SimulatedWorld, Trajectory
 from controller.commands import CommandResult, OperatorCommand, SetTargets
-from controller.signals import FeederCommand, RovCommand, RovSetpoint, RovThrust
+from controller.signals import FeederCommand, RovCommand
 from hardware.interfaces import Rig
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
     from controller.config import ControllerConfig
 
+__all__ = ["ConfigurableController", "Observer", "Runtime", "Trajectory"]
+
 log = logging.getLogger(__name__)
 
 MAX_LOOP_HZ = 1000.0
-
-
-class Trajectory(Protocol):
-    """A scripted ROV command schedule (controller.trajectories)."""
-
-    @property
-    def duration_s(self) -> float: ...
-
-    def command_at(self, t_s: float) -> RovCommand: ...
+STOP_JOIN_S = 2.0  # how long stop() waits for the loop thread to finish its tick
+ANSWER_GRACE_S = 1.0  # a command a tick took just as its caller timed out: wait for its answer
 
 
 class ConfigurableController(TickController, Protocol):
@@ -67,39 +74,57 @@ _CONFIG_MARKER = SetTargets(source="config")  # what a configuration answer refe
 Observer = Callable[[RuntimeSnapshot], None]
 
 
-def _default_trajectories() -> Mapping[str, Trajectory]:
-    from controller.trajectories import TRAJECTORIES
+def _running_loop() -> asyncio.AbstractEventLoop | None:
+    try:
+        return asyncio.get_running_loop()
+    except RuntimeError:
+        return None
 
-    return TRAJECTORIES
+
+def _fail_future(future: asyncio.Future[None], exc: BaseException) -> None:
+    def fail() -> None:
+        if not future.done():
+            future.set_exception(exc)
+
+    with contextlib.suppress(RuntimeError):  # the caller's loop is closed
+        future.get_loop().call_soon_threadsafe(fail)
 
 
-def _check_rov_command(command: RovCommand) -> None:
-    if not isinstance(command, RovSetpoint | RovThrust):
-        raise TypeError(f"expected RovSetpoint or RovThrust, got {type(command).__name__}")
-    for f in dataclasses.fields(command):
-        value = getattr(command, f.name)
-        if value is not None and not math.isfinite(value):
-            raise ValueError(f"ROV command {f.name} must be finite, got {value!r}")
-    if isinstance(command, RovThrust):
-        for name in ("surge", "yaw", "sway"):
-            if abs(getattr(command, name)) > 1.0:
-                raise ValueError(f"ROV thrust {name} must be within [-1, 1]")
+async def _join(thread: threading.Thread, timeout_s: float) -> bool:
+    """Wait (without blocking the event loop) until ``thread`` ends; False on a timeout."""
+    deadline = time.monotonic() + timeout_s
+    while thread.is_alive() and time.monotonic() < deadline:
+        await asyncio.sleep(0.002)
+    return not thread.is_alive()
 
 
 class _Subscription:
-    """Conflated stream: ``next()`` returns the newest snapshot newer than the last returned."""
+    """Conflated stream: ``next()`` returns the newest snapshot newer than the last returned.
 
-    def __init__(self, runtime: Runtime) -> None:
+    Bound to the event loop it is read on; the loop's thread wakes it through that loop."""
+
+    def __init__(self, runtime: Runtime, loop: asyncio.AbstractEventLoop | None) -> None:
         self._runtime = runtime
+        self.loop = loop
         self._event = asyncio.Event()
         self._last_seq = -1
         self._closed = False
         self.delivered = 0
 
-    def notify(self) -> None:
-        self._event.set()
+    def wake(self) -> None:
+        """Wake a waiting ``next()``, from any thread."""
+        loop = self.loop
+        if loop is None:  # nobody has waited yet: next() reads the newest snapshot first
+            return
+        if loop is _running_loop():
+            self._event.set()
+        else:
+            with contextlib.suppress(RuntimeError):  # that loop is closed
+                loop.call_soon_threadsafe(self._event.set)
 
     async def next(self) -> RuntimeSnapshot:
+        if self.loop is None:
+            self.loop = asyncio.get_running_loop()
         while True:
             if self._closed:
                 raise SubscriptionClosed("subscription closed")
@@ -114,8 +139,8 @@ class _Subscription:
     def close(self) -> None:
         if not self._closed:
             self._closed = True
-            self._runtime._subscribers.discard(self)
-            self._event.set()
+            self._runtime._unsubscribe(self)
+            self.wake()
 
     def __aiter__(self) -> _Subscription:
         return self
@@ -128,11 +153,13 @@ class _Subscription:
 
 
 class Runtime:
-    """The fixed-rate loop: ``Runtime(rig, controller, loop_hz, clock)``.
+    """The fixed-rate loop: ``Runtime(rig, controller, loop_hz, clock, sim=None)``.
 
     Simulated rigs tick on nominal time ``t_k = k / loop_hz`` (identical in real time and in
     lock-step); hardware rigs tick on the clock's reading (``time.monotonic``), the time base
-    of the drivers' sample stamps.
+    of the drivers' sample stamps. ``sim`` are the simulation controls (simulated rigs only);
+    ``trajectories=`` is a shorthand for ``sim=SimControls(rig, trajectories)`` on a rig that
+    is itself the simulated world (:class:`~app.runtime.sim.SimulatedWorld`).
     """
 
     def __init__(
@@ -142,6 +169,7 @@ class Runtime:
         loop_hz: float = 25.0,
         clock: Clock | None = None,
         *,
+        sim: SimControls | None = None,
         trajectories: Mapping[str, Trajectory] | None = None,
         plant_snapshots: bool = True,
         stats_window: int = 2048,
@@ -153,42 +181,52 @@ class Runtime:
         self._clock: Clock = clock if clock is not None else RealTimeClock()
         if rig.kind == "hardware" and self._clock.lockstep:
             raise ValueError("a hardware rig runs in real time: lock-step needs a simulated rig")
+        if sim is None and trajectories is not None:
+            if not isinstance(rig, SimulatedWorld):
+                raise TypeError("trajectories= needs a rig with drive() and set_current()")
+            sim = SimControls(rig, trajectories)
+        if sim is not None and rig.kind != "sim":
+            raise ValueError("simulation controls need a simulated rig")
         self.plant_kind: Literal["sim", "hardware"] = rig.kind
         self.rig = rig
         self.controller = controller
         self.loop_hz = float(loop_hz)
         self.period_s = 1.0 / self.loop_hz
-        self._trajectories = trajectories
+        self.sim_controls = sim
         self._plant_snapshots = plant_snapshots
         self._timer = LoopTimer(self.loop_hz, stats_window)
         self._stats_every = max(1, round(self.loop_hz))
         self._stats: LoopStats = self._timer.stats(0, 0)
         self._mailbox = Mailbox()
         self._config_slot: Latest[tuple[Any, asyncio.Future[CommandResult]]] = Latest()
-        self._rov_slot: Latest[tuple[str, Any]] = Latest()
-        self._current_slot: Latest[tuple[float, float, float]] = Latest()
+        self._subs_lock = threading.Lock()
         self._subscribers: set[_Subscription] = set()
+        self._wakes_pending: set[asyncio.AbstractEventLoop] = set()
         self._observers: list[Observer] = []
         self._schedule: DeadlineSchedule | None = None
-        self._task: asyncio.Task[None] | None = None
+        self._task: asyncio.Task[None] | None = None  # lock-step background loop
+        self._thread: threading.Thread | None = None  # real-time loop thread
+        self._thread_loop: asyncio.AbstractEventLoop | None = None
+        self._thread_task: asyncio.Task[None] | None = None
         self._latest: RuntimeSnapshot | None = None
         self._opened = False
         self._stopped = False
         self._ticks = 0
         self._tick_errors = 0
         self._observer_errors = 0
-        # simulation state
-        self._trajectory_name: str | None = None
-        self._trajectory: Trajectory | None = None
-        self._trajectory_start_s = 0.0
-        self._rov_command: RovCommand | None = None
-        self._current_m_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     # -- lifecycle --------------------------------------------------------------------------
 
     @property
     def running(self) -> bool:
+        if self._thread is not None and self._thread.is_alive():
+            return True
         return self._task is not None and not self._task.done()
+
+    @property
+    def threaded(self) -> bool:
+        """True when the loop runs (or will run) in its own thread: a real-time clock."""
+        return not self._clock.lockstep
 
     @property
     def tick_errors(self) -> int:
@@ -203,19 +241,69 @@ class Runtime:
             self._schedule = DeadlineSchedule(self._clock.now(), self.period_s)
         return self._schedule
 
-    async def start(self) -> None:
-        """Open the drivers, run the first tick, then tick in the background. Idempotent."""
-        if self.running:
-            return
+    def _first_tick(self) -> None:
         schedule = self._open()
         if self._ticks == 0:
             self._tick_once(schedule)
             schedule.advance(self._clock.now())
-        self._task = asyncio.create_task(self._run(None), name="tetherctl-loop")
-        self._task.add_done_callback(self._on_task_done)
+
+    async def start(self) -> None:
+        """Open the drivers, run the first tick, then tick in the background (real time: in
+        the loop's own thread). Returns once the first snapshot is published. Idempotent."""
+        if self.running:
+            return
+        if self._stopped:
+            raise RuntimeError("this runtime was stopped; build a new one")
+        if not self.threaded:
+            self._first_tick()
+            self._task = asyncio.create_task(self._run(None), name="tetherctl-loop")
+            self._task.add_done_callback(self._on_task_done)
+            return
+        started: asyncio.Future[None] = asyncio.get_running_loop().create_future()
+        thread = threading.Thread(
+            target=self._thread_main, args=(started,), name="tetherctl-loop", daemon=True
+        )
+        self._thread = thread
+        thread.start()
+        try:
+            await started  # what opening the rig or the first tick raised is raised here
+        except BaseException:
+            await _join(thread, STOP_JOIN_S)  # the thread ends right after it told us
+            raise
+
+    def _thread_main(self, started: asyncio.Future[None]) -> None:
+        """The loop thread: its own event loop, the first tick, then the fixed-rate loop."""
+        loop = asyncio.new_event_loop()
+        self._thread_loop = loop
+        try:
+            loop.run_until_complete(self._thread_body(started))
+        except BaseException as exc:  # the loop itself failed (not a tick): feeder safe
+            log.error("the control loop thread stopped on an error", exc_info=exc)
+            _fail_future(started, exc)
+            self._hold("loop failure")
+        finally:
+            self._thread_task = None
+            with contextlib.suppress(Exception):
+                loop.close()
+
+    async def _thread_body(self, started: asyncio.Future[None]) -> None:
+        self._thread_task = asyncio.current_task()
+        try:
+            self._first_tick()
+        except BaseException as exc:
+            _fail_future(started, exc)
+            if self._opened:
+                self._hold("start failure")
+            return
+        resolve(started, None)
+        try:
+            await self._run(None)
+        except asyncio.CancelledError:
+            if not self._stopped:
+                raise
 
     async def run_ticks(self, n: int) -> RuntimeSnapshot:
-        """Run ``n`` ticks inline (lock-step evaluations and tests); no background task."""
+        """Run ``n`` ticks inline (lock-step evaluations and tests); no background loop."""
         if n < 0:
             raise ValueError(f"n must be >= 0, got {n}")
         if self.running:
@@ -228,11 +316,19 @@ class Runtime:
         if self._stopped:
             return
         self._stopped = True
-        task, self._task = self._task, None
-        if task is not None and not task.done():
-            task.cancel()
+        thread = self._thread
+        if thread is not None:
+            loop, task = self._thread_loop, self._thread_task
+            if loop is not None and task is not None:  # cut its sleep short
+                with contextlib.suppress(RuntimeError):
+                    loop.call_soon_threadsafe(task.cancel)
+            if not await _join(thread, STOP_JOIN_S):  # stuck in a driver call: hold anyway
+                log.error("the loop thread did not stop within %.1f s", STOP_JOIN_S)
+        task_, self._task = self._task, None
+        if task_ is not None and not task_.done():
+            task_.cancel()
             with contextlib.suppress(asyncio.CancelledError, Exception):
-                await task
+                await task_
         if self._opened:
             self._hold("stop")
             try:
@@ -242,9 +338,11 @@ class Runtime:
         t_s = self._latest.t_s if self._latest is not None else 0.0
         Mailbox.refuse(self._mailbox.drain(), "runtime stopped", t_s)
         has, item = self._config_slot.take()
-        if has and item is not None and not item[1].done():
-            item[1].set_result(CommandResult(_CONFIG_MARKER, False, "runtime stopped"))
-        for sub in list(self._subscribers):
+        if has and item is not None:
+            resolve(item[1], CommandResult(_CONFIG_MARKER, False, "runtime stopped"))
+        with self._subs_lock:
+            subs = list(self._subscribers)
+        for sub in subs:
             sub.close()
 
     def _on_task_done(self, task: asyncio.Task[None]) -> None:
@@ -282,14 +380,14 @@ class Runtime:
         t_s = schedule.k * self.period_s if self.plant_kind == "sim" else now_s
         self._apply_config(t_s)
         pending = self._mailbox.drain()
-        sim = self.plant_kind == "sim"
+        sim = self.sim_controls
         try:
             frame = run_tick(
                 self.rig,
                 self.controller,
                 t_s,
                 [p.command for p in pending],
-                self._drive_sim if sim else None,
+                sim.apply if sim is not None else None,
             )
         except Exception as exc:
             self._tick_errors += 1
@@ -321,9 +419,7 @@ class Runtime:
         self, frame: TickFrame, schedule: DeadlineSchedule, lateness_s: float, wall0: float
     ) -> None:
         rig = self.rig
-        plant = None
-        if self._plant_snapshots and self.plant_kind == "sim":
-            plant = self._plant_snapshot()
+        sim = self.sim_controls
         snapshot = RuntimeSnapshot(
             seq=(self._latest.seq + 1) if self._latest is not None else 0,
             t_s=frame.t_s,
@@ -338,8 +434,8 @@ class Runtime:
             },
             feeder=frame.feeder,
             vehicle=frame.vehicle,
-            plant=plant,
-            sim=self._sim_state(frame.t_s) if self.plant_kind == "sim" else None,
+            plant=sim.plant_view() if sim is not None and self._plant_snapshots else None,
+            sim=sim.state(frame.t_s) if sim is not None else None,
         )
         self._timer.record(lateness_s, time.perf_counter() - wall0)
         self._emit(snapshot)
@@ -365,24 +461,58 @@ class Runtime:
             )
         )
 
-    def _plant_snapshot(self) -> Any:
-        """``rig.snapshot()`` or ``rig.plant.snapshot()`` (hardware.sim.rig.SimRig), else None."""
-        fn = getattr(self.rig, "snapshot", None)
-        if not callable(fn):
-            fn = getattr(getattr(self.rig, "plant", None), "snapshot", None)
-        return fn() if callable(fn) else None
-
     def _emit(self, snapshot: RuntimeSnapshot) -> None:
         self._latest = snapshot
-        for observer in self._observers:
+        for observer in tuple(self._observers):
             try:
                 observer(snapshot)
             except Exception:
                 self._observer_errors += 1
                 if self._observer_errors <= 10 or self._observer_errors % 1000 == 0:
                     log.exception("snapshot observer failed (%d so far)", self._observer_errors)
-        for sub in self._subscribers:
-            sub.notify()
+        self._wake_subscribers()
+
+    # -- waking subscribers across threads --------------------------------------------------
+
+    def _wake_subscribers(self) -> None:
+        """Subscribers on this thread's loop are woken directly; each other loop gets one
+        ``call_soon_threadsafe`` per tick at most, and none while its last one is pending (a
+        stalled event loop does not pile up wake-ups)."""
+        with self._subs_lock:
+            subs = tuple(self._subscribers)
+        if not subs:
+            return
+        here = _running_loop()
+        others: set[asyncio.AbstractEventLoop] = set()
+        for sub in subs:
+            if sub.loop is None:
+                continue
+            if sub.loop is here:
+                sub.wake()
+            else:
+                others.add(sub.loop)
+        for loop in others:
+            with self._subs_lock:
+                if loop in self._wakes_pending:
+                    continue
+                self._wakes_pending.add(loop)
+            try:
+                loop.call_soon_threadsafe(self._wake_subscribers_of, loop)
+            except RuntimeError:  # that loop is closed
+                with self._subs_lock:
+                    self._wakes_pending.discard(loop)
+
+    def _wake_subscribers_of(self, loop: asyncio.AbstractEventLoop) -> None:
+        """On ``loop``: wake its subscribers."""
+        with self._subs_lock:
+            self._wakes_pending.discard(loop)
+            subs = [s for s in self._subscribers if s.loop is loop]
+        for sub in subs:
+            sub.wake()
+
+    def _unsubscribe(self, sub: _Subscription) -> None:
+        with self._subs_lock:
+            self._subscribers.discard(sub)
 
     def _apply_config(self, t_s: float) -> None:
         has, item = self._config_slot.take()
@@ -393,74 +523,37 @@ class Runtime:
             result = self.controller.apply_config(config)
         except (ValueError, TypeError) as exc:  # the core answers refusals; be defensive
             result = CommandResult(_CONFIG_MARKER, False, f"configuration refused: {exc}", t_s)
-        if not future.done():
-            future.set_result(result)
+        resolve(future, result)
 
-    # -- simulation controls (applied by the tick, after the writes) ------------------------
+    # -- simulation controls (SimControls; applied by the tick, after the writes) ------------
 
-    def _drive_sim(self, t_s: float) -> None:
-        has, item = self._rov_slot.take()
-        if has and item is not None:
-            kind, value = item
-            if kind == "trajectory":
-                self._trajectory_name, self._trajectory = value
-                self._trajectory_start_s = t_s
-            else:
-                self._trajectory_name, self._trajectory = None, None
-                self._rov_command = value
-                self.rig.drive(value)  # type: ignore[attr-defined]
-        if self._trajectory is not None:
-            command = self._trajectory.command_at(t_s - self._trajectory_start_s)
-            self._rov_command = command
-            self.rig.drive(command)  # type: ignore[attr-defined]
-        has_c, current = self._current_slot.take()
-        if has_c and current is not None:
-            self._current_m_s = current
-            self.rig.set_current(current)  # type: ignore[attr-defined]
-
-    def _sim_state(self, t_s: float) -> SimState:
-        traj = self._trajectory
-        return SimState(
-            trajectory=self._trajectory_name,
-            trajectory_t_s=(t_s - self._trajectory_start_s) if traj is not None else None,
-            trajectory_duration_s=traj.duration_s if traj is not None else None,
-            rov_command=self._rov_command,
-            current_m_s=self._current_m_s,
-        )
-
-    def _require_sim(self, what: str) -> None:
-        if self.plant_kind != "sim":
-            raise NotSimulated(f"{what} needs a simulated rig; this one is {self.plant_kind}")
+    def _require_sim(self, what: str) -> SimControls:
+        if self.sim_controls is None:
+            if self.plant_kind != "sim":
+                raise NotSimulated(f"{what} needs a simulated rig; this one is {self.plant_kind}")
+            raise NotSimulated(f"{what}: this simulated runtime has no simulation controls")
+        return self.sim_controls
 
     async def drive_rov(self, command: RovCommand) -> None:
         """Latest-value ROV command from the next tick on (stops a running trajectory)."""
-        self._require_sim("drive_rov")
-        _check_rov_command(command)
-        self._rov_slot.put(("drive", command))
+        self._require_sim("drive_rov").drive_rov(command)
 
     async def start_trajectory(self, name: str) -> None:
         """Start one of the paper's trajectories (controller.trajectories) at the next tick."""
-        self._require_sim("start_trajectory")
-        table = self._trajectories if self._trajectories is not None else _default_trajectories()
-        if name not in table:
-            raise ValueError(f"unknown trajectory {name!r}; known: {', '.join(sorted(table))}")
-        self._rov_slot.put(("trajectory", (name, table[name])))
+        self._require_sim("start_trajectory").start_trajectory(name)
 
     async def set_current(self, current_m_s: tuple[float, float, float]) -> None:
         """Latest-value uniform water current (m/s, plant frame) from the next tick on."""
-        self._require_sim("set_current")
-        vec = tuple(float(v) for v in current_m_s)
-        if len(vec) != 3 or not all(math.isfinite(v) for v in vec):
-            raise ValueError(f"current must be three finite numbers, got {current_m_s!r}")
-        self._current_slot.put((vec[0], vec[1], vec[2]))
+        self._require_sim("set_current").set_current(current_m_s)
 
     # -- the edges' view --------------------------------------------------------------------
 
     def latest(self) -> RuntimeSnapshot:
         """The newest snapshot (available once start() or run_ticks() has run a tick)."""
-        if self._latest is None:
+        snap = self._latest
+        if snap is None:
             raise LookupError("no tick has run yet: start the runtime first")
-        return self._latest
+        return snap
 
     def loop_stats(self) -> LoopStats:
         """Loop timing over the window, computed now (snapshots refresh it once a second)."""
@@ -468,17 +561,20 @@ class Runtime:
         return self._timer.stats(self._ticks, overruns, self._tick_errors)
 
     def subscribe(self) -> _Subscription:
-        """A conflated stream; its first ``next()`` returns the current snapshot at once."""
-        sub = _Subscription(self)
+        """A conflated stream; its first ``next()`` returns the current snapshot at once. It is
+        read on the event loop it is created on (or first awaited on)."""
+        sub = _Subscription(self, _running_loop())
         if self._stopped:
             sub.close()
         else:
-            self._subscribers.add(sub)
+            with self._subs_lock:
+                self._subscribers.add(sub)
         return sub
 
     def add_observer(self, observer: Observer) -> None:
         """Call ``observer(snapshot)`` synchronously after every tick (recorders, evaluation).
-        It runs inside the tick: it must be fast and must not block."""
+        It runs inside the tick, in the loop's thread: it must be fast, must not block, and
+        must be safe to call from that thread."""
         self._observers.append(observer)
 
     def post(self, command: OperatorCommand) -> asyncio.Future[CommandResult]:
@@ -488,8 +584,9 @@ class Runtime:
     async def submit(self, command: OperatorCommand, timeout_s: float = 1.0) -> CommandResult:
         """Queue an operator command for the next tick and return the core's answer.
 
-        Raises TimeoutError when no tick answered within ``timeout_s`` (the command is then
-        withdrawn, never applied late)."""
+        Raises TimeoutError when no tick took the command within ``timeout_s`` (it is then
+        withdrawn, never applied late). A command a tick took just as the time ran out is
+        answered with that tick's result."""
         if not math.isfinite(timeout_s) or timeout_s <= 0.0:
             raise ValueError(f"timeout_s must be a finite number > 0, got {timeout_s!r}")
         if self._stopped or self._schedule is None:
@@ -499,8 +596,10 @@ class Runtime:
         try:
             return await asyncio.wait_for(asyncio.shield(future), timeout_s)
         except TimeoutError:
-            future.cancel()
-            raise
+            if self._mailbox.withdraw(future):
+                future.cancel()
+                raise
+        return await asyncio.wait_for(future, ANSWER_GRACE_S)  # taken: the answer is coming
 
     def config(self) -> ControllerConfig:
         return self.controller.config
@@ -512,18 +611,16 @@ class Runtime:
         if self._stopped or self._schedule is None:
             return CommandResult(_CONFIG_MARKER, False, "runtime is not running")
         future: asyncio.Future[CommandResult] = asyncio.get_running_loop().create_future()
-        has, old = self._config_slot.take()
-        if has and old is not None and not old[1].done():
-            old[1].set_result(
-                CommandResult(_CONFIG_MARKER, False, "superseded by a newer configuration")
-            )
         item = (config, future)
-        self._config_slot.put(item)
+        has, old = self._config_slot.swap(item)
+        if has and old is not None:
+            resolve(
+                old[1], CommandResult(_CONFIG_MARKER, False, "superseded by a newer configuration")
+            )
         try:
             return await asyncio.wait_for(asyncio.shield(future), timeout_s)
-        except TimeoutError:  # withdraw it: never applied late
-            has, pending = self._config_slot.take()
-            if has and pending is not None and pending is not item:
-                self._config_slot.put(pending)
-            future.cancel()
-            raise
+        except TimeoutError:
+            if self._config_slot.withdraw(item):  # never applied late
+                future.cancel()
+                raise
+        return await asyncio.wait_for(future, ANSWER_GRACE_S)  # taken: the answer is coming
