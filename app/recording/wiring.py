@@ -3,8 +3,9 @@
 `RecordedRuntime(runtime, recorder)` is a :class:`~app.runtime.api.RuntimeAPI` that delegates
 everything to ``runtime`` and in addition
 
-* registers ``recorder.record`` as a per-tick observer (``runtime.add_observer``: every tick,
-  not the conflated subscription),
+* registers ``recorder.record`` as a per-tick observer (``RuntimeAPI.add_observer``: every
+  tick, not the conflated subscription; called in the loop's thread, where ``record`` only
+  appends to the recorder's bounded queue),
 * records every command passing through ``submit`` (with the core's answer) and every
   simulation control as events,
 * tells its ``command_listeners`` about every command whose ``source`` is not ``"mission"``
@@ -37,15 +38,12 @@ CommandListener = Callable[[OperatorCommand], None]
 class RecordedRuntime:
     """See the module docstring. Unknown attributes are looked up on the wrapped runtime."""
 
-    def __init__(self, runtime: Any, recorder: Recorder) -> None:
-        self.inner = runtime
+    def __init__(self, runtime: RuntimeAPI, recorder: Recorder) -> None:
+        self.inner: Any = runtime  # Any: unknown attributes are passed through (__getattr__)
         self.recorder = recorder
         self.plant_kind: Literal["sim", "hardware"] = runtime.plant_kind
         self.command_listeners: list[CommandListener] = []
-        add = getattr(runtime, "add_observer", None)
-        if not callable(add):
-            raise TypeError("the runtime has no add_observer(): cannot record every tick")
-        add(recorder.record)
+        runtime.add_observer(recorder.record)
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self.inner, name)
@@ -122,14 +120,10 @@ def recording_runtime_factory(
     factory: Callable[[Any], RuntimeAPI], *, label: str = ""
 ) -> Callable[[Any], RuntimeAPI]:
     """Wrap a console runtime factory ``factory(settings)``: the runtime it builds is recorded
-    into ``settings.data_dir`` (one run per console session). A runtime without
-    ``add_observer`` (a test double) is returned as it is, unrecorded."""
+    into ``settings.data_dir`` (one run per console session)."""
 
     def build(settings: Any) -> RuntimeAPI:
         runtime = factory(settings)
-        if not callable(getattr(runtime, "add_observer", None)):  # e.g. a test double
-            log.warning("runtime %s has no add_observer(): not recorded", type(runtime).__name__)
-            return runtime
         recorder = recorder_for(runtime, settings.data_dir, label=label)
         return RecordedRuntime(runtime, recorder)
 

@@ -114,13 +114,12 @@ def test_missing_database_lists_nothing(tmp_path: Path) -> None:
         s.get_run(1)
 
 
-def test_factory_leaves_a_runtime_without_observers_alone(tmp_path: Path) -> None:
+def test_factory_records_through_add_observer(tmp_path: Path) -> None:
+    """add_observer is part of RuntimeAPI: the factory wraps every runtime (no probing)."""
     from types import SimpleNamespace
 
     from app.recording.wiring import RecordedRuntime, recording_runtime_factory
 
-    bare = SimpleNamespace(plant_kind="sim")
-    assert recording_runtime_factory(lambda s: bare)(SimpleNamespace(data_dir=tmp_path)) is bare
     seen: list[object] = []
     observed = SimpleNamespace(
         plant_kind="sim", add_observer=seen.append, config=lambda: {"kp": 2.0}, loop_hz=50.0
