@@ -44,6 +44,10 @@ class LoopStats:
     tick_compute_p99_ms: float
     tick_compute_max_ms: float
     tick_errors: int = 0  # ticks that raised (caught, feeder held); added, backward compatible
+    # this tick's own figures (added, backward compatible): its start after its deadline, and
+    # its compute up to this snapshot
+    tick_lateness_ms: float = 0.0
+    tick_compute_ms: float = 0.0
 
 
 @dataclass(frozen=True, slots=True)

@@ -90,6 +90,7 @@ def build_sim_runtime(
     flex: FlexChainConfig | None = None,
     plant_snapshots: bool = True,
     stats_window: int = 2048,
+    rt_priority: int = 0,
 ) -> Runtime:
     """A Runtime over the simulated plant.
 
@@ -121,6 +122,7 @@ def build_sim_runtime(
         sim=SimControls(rig, plant_view=plant.snapshot),
         plant_snapshots=plant_snapshots,
         stats_window=stats_window,
+        rt_priority=rt_priority,
     )
 
 
@@ -177,11 +179,17 @@ def build_hardware_parts(
 
 
 def build_hardware_runtime(
-    rig_config: str | Path, *, loop_hz: float | None = None, clock: Clock | None = None
+    rig_config: str | Path,
+    *,
+    loop_hz: float | None = None,
+    clock: Clock | None = None,
+    rt_priority: int = 0,
 ) -> Runtime:
     """A Runtime over the real drivers described by a rig TOML file (serial feeder board,
     ArduSub over MAVLink, flex sensor via the ROV or its own serial port), on the real-time
-    clock. pyserial and pymavlink are imported only when the rig opens."""
+    clock. pyserial and pymavlink are imported only when the rig opens. ``rt_priority`` > 0:
+    the loop thread under SCHED_FIFO (see :class:`Runtime`)."""
     rig, controller, config_hz = build_hardware_parts(rig_config)
     hz = loop_hz if loop_hz is not None else config_hz
-    return Runtime(rig, controller, hz, clock if clock is not None else RealTimeClock())
+    clock = clock if clock is not None else RealTimeClock()
+    return Runtime(rig, controller, hz, clock, rt_priority=rt_priority)

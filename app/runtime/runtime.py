@@ -28,20 +28,17 @@ import contextlib
 import dataclasses
 import logging
 import math
+import os
 import threading
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any, Literal, Protocol
 
-from app.runtime.api import (
-    LoopStats,
-    NotSimulated,
-    RuntimeSnapshot,
-    SubscriptionClosed,
-)
+from app.runtime.api import LoopStats, NotSimulated, RuntimeSnapshot
 from app.runtime.clock import Clock, DeadlineSchedule, RealTimeClock
 from app.runtime.loop import LoopTimer, TickController, TickFrame, run_tick
 from app.runtime.mailbox import Latest, Mailbox, resolve
+from app.runtime.publish import Observer, Publisher, Subscription
 from app.runtime.sim import SimControls, SimulatedWorld, Trajectory
 from controller.commands import CommandResult, OperatorCommand, SetTargets
 from controller.signals import FeederCommand, RovCommand
@@ -71,14 +68,17 @@ class ConfigurableController(TickController, Protocol):
 _CONFIG_MARKER = SetTargets(source="config")  # what a configuration answer refers to
 
 
-Observer = Callable[[RuntimeSnapshot], None]
-
-
-def _running_loop() -> asyncio.AbstractEventLoop | None:
+def set_thread_rt_priority(priority: int) -> bool:
+    """``SCHED_FIFO`` at ``priority`` (1..99) for the calling thread only (Linux; needs root or
+    CAP_SYS_NICE). False, with a warning, where the system refuses it."""
     try:
-        return asyncio.get_running_loop()
-    except RuntimeError:
-        return None
+        os.sched_setscheduler(threading.get_native_id(), os.SCHED_FIFO, os.sched_param(priority))
+    except (AttributeError, OSError) as exc:
+        log.warning(
+            "loop thread: SCHED_FIFO %d refused (%s); default scheduler kept", priority, exc
+        )
+        return False
+    return True
 
 
 def _fail_future(future: asyncio.Future[None], exc: BaseException) -> None:
@@ -98,60 +98,6 @@ async def _join(thread: threading.Thread, timeout_s: float) -> bool:
     return not thread.is_alive()
 
 
-class _Subscription:
-    """Conflated stream: ``next()`` returns the newest snapshot newer than the last returned.
-
-    Bound to the event loop it is read on; the loop's thread wakes it through that loop."""
-
-    def __init__(self, runtime: Runtime, loop: asyncio.AbstractEventLoop | None) -> None:
-        self._runtime = runtime
-        self.loop = loop
-        self._event = asyncio.Event()
-        self._last_seq = -1
-        self._closed = False
-        self.delivered = 0
-
-    def wake(self) -> None:
-        """Wake a waiting ``next()``, from any thread."""
-        loop = self.loop
-        if loop is None:  # nobody has waited yet: next() reads the newest snapshot first
-            return
-        if loop is _running_loop():
-            self._event.set()
-        else:
-            with contextlib.suppress(RuntimeError):  # that loop is closed
-                loop.call_soon_threadsafe(self._event.set)
-
-    async def next(self) -> RuntimeSnapshot:
-        if self.loop is None:
-            self.loop = asyncio.get_running_loop()
-        while True:
-            if self._closed:
-                raise SubscriptionClosed("subscription closed")
-            snap = self._runtime._latest
-            if snap is not None and snap.seq > self._last_seq:
-                self._last_seq = snap.seq
-                self.delivered += 1
-                return snap
-            self._event.clear()
-            await self._event.wait()
-
-    def close(self) -> None:
-        if not self._closed:
-            self._closed = True
-            self._runtime._unsubscribe(self)
-            self.wake()
-
-    def __aiter__(self) -> _Subscription:
-        return self
-
-    async def __anext__(self) -> RuntimeSnapshot:
-        try:
-            return await self.next()
-        except SubscriptionClosed:
-            raise StopAsyncIteration from None
-
-
 class Runtime:
     """The fixed-rate loop: ``Runtime(rig, controller, loop_hz, clock, sim=None)``.
 
@@ -159,7 +105,8 @@ class Runtime:
     lock-step); hardware rigs tick on the clock's reading (``time.monotonic``), the time base
     of the drivers' sample stamps. ``sim`` are the simulation controls (simulated rigs only);
     ``trajectories=`` is a shorthand for ``sim=SimControls(rig, trajectories)`` on a rig that
-    is itself the simulated world (:class:`~app.runtime.sim.SimulatedWorld`).
+    is itself the simulated world (:class:`~app.runtime.sim.SimulatedWorld`). ``rt_priority``
+    > 0 runs the real-time loop thread (only it) under ``SCHED_FIFO`` at that priority.
     """
 
     def __init__(
@@ -173,7 +120,10 @@ class Runtime:
         trajectories: Mapping[str, Trajectory] | None = None,
         plant_snapshots: bool = True,
         stats_window: int = 2048,
+        rt_priority: int = 0,
     ) -> None:
+        if not 0 <= rt_priority <= 99:
+            raise ValueError(f"rt_priority must be in 0 .. 99, got {rt_priority!r}")
         if not math.isfinite(loop_hz) or not 0.0 < loop_hz <= MAX_LOOP_HZ:
             raise ValueError(f"loop_hz must be in (0, {MAX_LOOP_HZ:g}], got {loop_hz!r}")
         if rig.kind not in ("sim", "hardware"):
@@ -194,26 +144,27 @@ class Runtime:
         self.period_s = 1.0 / self.loop_hz
         self.sim_controls = sim
         self._plant_snapshots = plant_snapshots
+        self.rt_priority = rt_priority
         self._timer = LoopTimer(self.loop_hz, stats_window)
         self._stats_every = max(1, round(self.loop_hz))
         self._stats: LoopStats = self._timer.stats(0, 0)
         self._mailbox = Mailbox()
         self._config_slot: Latest[tuple[Any, asyncio.Future[CommandResult]]] = Latest()
-        self._subs_lock = threading.Lock()
-        self._subscribers: set[_Subscription] = set()
-        self._wakes_pending: set[asyncio.AbstractEventLoop] = set()
-        self._observers: list[Observer] = []
+        self._pub = Publisher()
+        self._observers = self._pub.observers  # the same list (benchmarks remove from it)
         self._schedule: DeadlineSchedule | None = None
         self._task: asyncio.Task[None] | None = None  # lock-step background loop
         self._thread: threading.Thread | None = None  # real-time loop thread
         self._thread_loop: asyncio.AbstractEventLoop | None = None
         self._thread_task: asyncio.Task[None] | None = None
-        self._latest: RuntimeSnapshot | None = None
         self._opened = False
         self._stopped = False
         self._ticks = 0
         self._tick_errors = 0
-        self._observer_errors = 0
+
+    @property
+    def _latest(self) -> RuntimeSnapshot | None:
+        return self._pub.latest
 
     # -- lifecycle --------------------------------------------------------------------------
 
@@ -273,6 +224,8 @@ class Runtime:
 
     def _thread_main(self, started: asyncio.Future[None]) -> None:
         """The loop thread: its own event loop, the first tick, then the fixed-rate loop."""
+        if self.rt_priority > 0:
+            set_thread_rt_priority(self.rt_priority)
         loop = asyncio.new_event_loop()
         self._thread_loop = loop
         try:
@@ -340,10 +293,7 @@ class Runtime:
         has, item = self._config_slot.take()
         if has and item is not None:
             resolve(item[1], CommandResult(_CONFIG_MARKER, False, "runtime stopped"))
-        with self._subs_lock:
-            subs = list(self._subscribers)
-        for sub in subs:
-            sub.close()
+        self._pub.close()
 
     def _on_task_done(self, task: asyncio.Task[None]) -> None:
         if task.cancelled():
@@ -403,16 +353,17 @@ class Runtime:
         self._ticks += 1
         self._publish(frame, schedule, lateness_s, wall0)
 
-    def _loop_stats(self, schedule: DeadlineSchedule) -> LoopStats:
+    def _loop_stats(self, schedule: DeadlineSchedule, lateness_s: float, wall0: float) -> LoopStats:
         if self._ticks % self._stats_every == 0 or self._ticks <= 1:
             self._stats = self._timer.stats(self._ticks, schedule.overruns, self._tick_errors)
-        else:
-            self._stats = dataclasses.replace(
-                self._stats,
-                ticks=self._ticks,
-                overruns=schedule.overruns,
-                tick_errors=self._tick_errors,
-            )
+        self._stats = dataclasses.replace(
+            self._stats,
+            ticks=self._ticks,
+            overruns=schedule.overruns,
+            tick_errors=self._tick_errors,
+            tick_lateness_ms=max(lateness_s, 0.0) * 1e3,
+            tick_compute_ms=(time.perf_counter() - wall0) * 1e3,
+        )
         return self._stats
 
     def _publish(
@@ -426,7 +377,7 @@ class Runtime:
             wall_time_s=time.time(),
             plant_kind=self.plant_kind,
             status=frame.output.status,
-            loop=self._loop_stats(schedule),
+            loop=self._loop_stats(schedule, lateness_s, wall0),
             links={
                 "feeder": rig.feeder.status(),
                 "flex": rig.flex.status(),
@@ -457,62 +408,12 @@ class Runtime:
                 t_s=t_s,
                 wall_time_s=time.time(),
                 status=status,
-                loop=self._loop_stats(schedule),
+                loop=self._loop_stats(schedule, lateness_s, wall0),
             )
         )
 
     def _emit(self, snapshot: RuntimeSnapshot) -> None:
-        self._latest = snapshot
-        for observer in tuple(self._observers):
-            try:
-                observer(snapshot)
-            except Exception:
-                self._observer_errors += 1
-                if self._observer_errors <= 10 or self._observer_errors % 1000 == 0:
-                    log.exception("snapshot observer failed (%d so far)", self._observer_errors)
-        self._wake_subscribers()
-
-    # -- waking subscribers across threads --------------------------------------------------
-
-    def _wake_subscribers(self) -> None:
-        """Subscribers on this thread's loop are woken directly; each other loop gets one
-        ``call_soon_threadsafe`` per tick at most, and none while its last one is pending (a
-        stalled event loop does not pile up wake-ups)."""
-        with self._subs_lock:
-            subs = tuple(self._subscribers)
-        if not subs:
-            return
-        here = _running_loop()
-        others: set[asyncio.AbstractEventLoop] = set()
-        for sub in subs:
-            if sub.loop is None:
-                continue
-            if sub.loop is here:
-                sub.wake()
-            else:
-                others.add(sub.loop)
-        for loop in others:
-            with self._subs_lock:
-                if loop in self._wakes_pending:
-                    continue
-                self._wakes_pending.add(loop)
-            try:
-                loop.call_soon_threadsafe(self._wake_subscribers_of, loop)
-            except RuntimeError:  # that loop is closed
-                with self._subs_lock:
-                    self._wakes_pending.discard(loop)
-
-    def _wake_subscribers_of(self, loop: asyncio.AbstractEventLoop) -> None:
-        """On ``loop``: wake its subscribers."""
-        with self._subs_lock:
-            self._wakes_pending.discard(loop)
-            subs = [s for s in self._subscribers if s.loop is loop]
-        for sub in subs:
-            sub.wake()
-
-    def _unsubscribe(self, sub: _Subscription) -> None:
-        with self._subs_lock:
-            self._subscribers.discard(sub)
+        self._pub.emit(snapshot)
 
     def _apply_config(self, t_s: float) -> None:
         has, item = self._config_slot.take()
@@ -560,22 +461,16 @@ class Runtime:
         overruns = self._schedule.overruns if self._schedule is not None else 0
         return self._timer.stats(self._ticks, overruns, self._tick_errors)
 
-    def subscribe(self) -> _Subscription:
+    def subscribe(self) -> Subscription:
         """A conflated stream; its first ``next()`` returns the current snapshot at once. It is
         read on the event loop it is created on (or first awaited on)."""
-        sub = _Subscription(self, _running_loop())
-        if self._stopped:
-            sub.close()
-        else:
-            with self._subs_lock:
-                self._subscribers.add(sub)
-        return sub
+        return self._pub.subscribe()
 
     def add_observer(self, observer: Observer) -> None:
         """Call ``observer(snapshot)`` synchronously after every tick (recorders, evaluation).
         It runs inside the tick, in the loop's thread: it must be fast, must not block, and
         must be safe to call from that thread."""
-        self._observers.append(observer)
+        self._pub.add_observer(observer)
 
     def post(self, command: OperatorCommand) -> asyncio.Future[CommandResult]:
         """Queue ``command`` for the next tick without waiting (lock-step drivers of the loop)."""
