@@ -15,13 +15,20 @@ companion computer, hardware/companion/flex_forwarder.py).
 
 Published: ``WINCH_STATUS`` (line length, speed, tension, status flags) and ``NAMED_VALUE_FLOAT``
 ``GAP`` and ``TLEN``, plus the winch HEARTBEAT at 1 Hz. pymavlink is imported lazily in open().
+
+The vehicle is believed only on the link (UDP source address) its heartbeat was detected on,
+until it is lost; with a ``signing_key`` only MAVLink 2 packets signed with it are believed and
+everything sent is signed (docs/feeder-protocol.md, "The vehicle link").
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import math
 import os
+import select
+import string
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -105,6 +112,44 @@ def validate_url(url: str) -> str:
     return url
 
 
+SINGLE_LINK = "link"  # serial and TCP: one peer, one link
+SIGNING_KEY_BYTES = 32  # MAVLink 2 signing secret (SETUP_SIGNING.secret_key)
+
+
+def check_signing_key(key: bytes | None) -> None:
+    """A MAVLink 2 signing key is 32 bytes (the message never echoes the key)."""
+    if key is not None and (not isinstance(key, bytes) or len(key) != SIGNING_KEY_BYTES):
+        n = len(key) if isinstance(key, bytes) else type(key).__name__
+        raise ValueError(f"signing key: must be {SIGNING_KEY_BYTES} bytes, got {n}")
+
+
+def parse_signing_key(text: str) -> bytes:
+    """64 hexadecimal digits (surrounding whitespace ignored) -> the 32-byte key; the error
+    never repeats the text (it may be a secret with a typo)."""
+    digits = text.strip()
+    all_hex = set(digits) <= set(string.hexdigits)
+    if len(digits) != 2 * SIGNING_KEY_BYTES or not all_hex:
+        raise ValueError(
+            f"must be {2 * SIGNING_KEY_BYTES} hexadecimal digits ({SIGNING_KEY_BYTES} bytes), "
+            f"got {len(digits)} characters{'' if all_hex else ', not all hexadecimal'}"
+        )
+    return bytes.fromhex(digits)
+
+
+def _is_autopilot(msg: Any) -> bool:
+    return bool(
+        msg.type not in (MAV_TYPE_GCS, MAV_TYPE_WINCH) and msg.autopilot != MAV_AUTOPILOT_INVALID
+    )
+
+
+def _reset_parser(mav: Any) -> None:
+    """Empty pymavlink's parser buffer (its state as after construction)."""
+    mav.buf = bytearray()
+    mav.buf_index = 0
+    mav.expected_length = 8  # HEADER_LEN_V1 + 2, pymavlink's initial value
+    mav.have_prefix_error = False
+
+
 @dataclass(frozen=True, slots=True)
 class _Stamped:
     t_s: float
@@ -130,9 +175,11 @@ class ArduSubVehicle:
         flex_adc_max: int = 4095,
         servo_surge_weights: Sequence[float] | None = None,
         publish_hz: float = 5.0,
+        signing_key: bytes | None = None,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
         validate_url(url)
+        check_signing_key(signing_key)
         if not 1 <= source_system <= 254:
             raise ValueError(
                 f"source_system={source_system}: must be 1..254 (255 is the pilot's GCS id, "
@@ -163,6 +210,7 @@ class ArduSubVehicle:
         self.flex_adc_max = flex_adc_max
         self.servo_surge_weights = tuple(servo_surge_weights) if servo_surge_weights else None
         self.publish_period_s = 1.0 / publish_hz
+        self._signing_key = signing_key  # never logged, never in a status or repr
         self.clock = clock
         self._lock = threading.Lock()
         self._stop = threading.Event()
@@ -176,6 +224,11 @@ class ArduSubVehicle:
             else None
         )
         self._last_heartbeat_s: float | None = None
+        # the link (UDP source address; SINGLE_LINK on serial/TCP) the vehicle's heartbeat was
+        # detected on: every packet from another link is counted and ignored, and the lock
+        # moves only once the vehicle has been lost (no heartbeat for heartbeat_timeout_s)
+        self._vehicle_link: object | None = None
+        self.relocks = 0
         self._values: dict[str, _Stamped] = {}
         self._flex: FlexSample | None = None
         self._flex_seq = 0
@@ -202,7 +255,8 @@ class ArduSubVehicle:
         self._stop.clear()
         with self._lock:
             self._state = LinkState.CONNECTING
-            self._detail = f"waiting for a vehicle heartbeat on {self.url}"
+            signed = " (signed with the rig's key)" if self._signing_key is not None else ""
+            self._detail = f"waiting for a vehicle heartbeat on {self.url}{signed}"
         self._thread = threading.Thread(target=self._run, name="ardusub-io", daemon=True)
         self._thread.start()
 
@@ -334,6 +388,11 @@ class ArduSubVehicle:
                     self._state = LinkState.LOST
             return False
         conn.mav.robust_parsing = True
+        if self._signing_key is not None:
+            # MAVLink 2 signing: every packet sent is signed, every packet received must be
+            # signed with the key (no unsigned callback: nothing unsigned is accepted); the
+            # timestamp starts at the wall clock, as the MAVLink spec and MAVProxy do
+            conn.setup_signing(self._signing_key, sign_outgoing=True, allow_unsigned_callback=None)
         self._conn = conn
         return True
 
@@ -348,10 +407,8 @@ class ArduSubVehicle:
                 backoff = 0.1
             conn = self._conn
             try:
-                msg = conn.recv_match(blocking=True, timeout=0.02)
-                while msg is not None:
-                    self._on_message(msg, self.clock())
-                    msg = conn.recv_match(blocking=False)
+                for msg, link in self._receive(conn):
+                    self._on_message(msg, link, self.clock())
                 self._send_periodic(conn, self.clock())
             except Exception as exc:  # the link died under us (serial unplugged, TCP reset)
                 with self._lock:
@@ -363,20 +420,84 @@ class ArduSubVehicle:
                 self._conn = None
                 self._stop.wait(backoff)
 
+    def _receive(self, conn: Any) -> list[tuple[Any, object]]:
+        """The messages that arrived within about 20 ms, each with the link it came on."""
+        if isinstance(conn, self._mavutil.mavudp):
+            return self._receive_udp(conn)
+        out: list[tuple[Any, object]] = []
+        msg = conn.recv_match(blocking=True, timeout=0.02)
+        while msg is not None:
+            out.append((msg, SINGLE_LINK))
+            msg = conn.recv_match(blocking=False)
+        return out
+
+    def _receive_udp(self, conn: Any) -> list[tuple[Any, object]]:
+        """Every datagram parsed on its own and tagged with its source address.
+
+        pymavlink's ``recv_match`` keeps one parser buffer across datagrams and forgets
+        where each came from, so a message could not be told from its source; here the parser
+        starts empty for each datagram (a partial message is never completed by another
+        sender's bytes)."""
+        out: list[tuple[Any, object]] = []
+        sock = conn.port
+        ready, _, _ = select.select([sock], [], [], 0.02)
+        if not ready:
+            return out
+        mav = conn.mav
+        for _ in range(256):  # bounded: the periodic sends must not starve
+            try:
+                data, addr = sock.recvfrom(65535)
+            except OSError as exc:
+                if exc.errno in (errno.EAGAIN, errno.EWOULDBLOCK, errno.ECONNREFUSED):
+                    break
+                raise
+            _reset_parser(mav)
+            for msg in mav.parse_buffer(data) or ():
+                out.append((msg, addr))
+            if mav.buf_len():
+                with self._lock:
+                    self._reject("partial_datagram")
+                _reset_parser(mav)
+        return out
+
+    def _lock_link(self, link: object) -> None:
+        """Accept the vehicle's packets from ``link`` only (call under the lock)."""
+        self._vehicle_link = link
+        where = f" from {link[0]}:{link[1]}" if isinstance(link, tuple) else ""
+        assert self._vehicle is not None
+        signed = "; MAVLink 2 signed" if self._signing_key is not None else ""
+        self._detail = f"vehicle {self._vehicle[0]}/{self._vehicle[1]} on {self.url}{where}{signed}"
+        conn = self._conn
+        if isinstance(link, tuple) and conn is not None and getattr(conn, "udp_server", False):
+            # pymavlink's UDP server sends to every address it ever heard from: only the vehicle
+            conn.clients = {link}
+            conn.clients_last_alive = {link: time.time()}
+
     def _reject(self, what: str) -> None:
         self.rejected[what] = self.rejected.get(what, 0) + 1
 
-    def _on_message(self, msg: Any, now: float) -> None:
+    def _on_message(self, msg: Any, link: object, now: float) -> None:
         mtype = msg.get_type()
         if mtype == "BAD_DATA":
+            reason = str(getattr(msg, "reason", ""))
             with self._lock:
-                self._reject("bad_data")
+                self._reject("signature" if "signature" in reason.lower() else "bad_data")
             return
         src = (msg.get_srcSystem(), msg.get_srcComponent())
         with self._lock:
+            if self._vehicle_link is not None and link != self._vehicle_link:
+                if not (mtype == "HEARTBEAT" and self._vehicle_lost_and_back(msg, src, now)):
+                    self._reject("foreign_link")
+                    return
+                self.relocks += 1  # the vehicle is back on another link: follow it
+                self._values.clear()
+                self._flex = None
+                self._vehicle_link = None
             if mtype == "HEARTBEAT":
-                self._on_heartbeat(msg, src, now)
+                self._on_heartbeat(msg, src, link, now)
                 return
+            if self._vehicle_link is None:
+                return  # nothing but heartbeats until the vehicle's link is known
             if mtype == "MANUAL_CONTROL":  # sent *to* the vehicle by the pilot's station
                 self._on_manual_control(msg, now)
                 return
@@ -398,8 +519,12 @@ class ArduSubVehicle:
         if x is not None:
             self._set("thrust_manual", x / 1000.0, now)
 
-    def _on_heartbeat(self, msg: Any, src: tuple[int, int], now: float) -> None:
-        if msg.type in (MAV_TYPE_GCS, MAV_TYPE_WINCH) or msg.autopilot == MAV_AUTOPILOT_INVALID:
+    def _vehicle_lost_and_back(self, msg: Any, src: tuple[int, int], now: float) -> bool:
+        """A heartbeat of our vehicle's autopilot after the vehicle was lost (under the lock)."""
+        return _is_autopilot(msg) and src == self._vehicle and not self._link_ok(now)
+
+    def _on_heartbeat(self, msg: Any, src: tuple[int, int], link: object, now: float) -> None:
+        if not _is_autopilot(msg):
             return  # a ground station, ourselves, or a peripheral: not an autopilot
         if self._vehicle is None:
             if self.target_system is not None and src[0] != self.target_system:
@@ -407,9 +532,10 @@ class ArduSubVehicle:
             if self.target_component is not None and src[1] != self.target_component:
                 return
             self._vehicle = src  # the first autopilot seen (matching the configured target)
-            self._detail = f"vehicle {src[0]}/{src[1]} on {self.url}"
         if src != self._vehicle:
             return
+        if self._vehicle_link is None:
+            self._lock_link(link)
         self._last_heartbeat_s = now
         self._state = LinkState.OPEN
         self.messages_ok += 1

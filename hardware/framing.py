@@ -12,9 +12,13 @@ buffer. It never raises on any input.
 
 from __future__ import annotations
 
+import binascii
 import re
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
+
+from controller.params import RATE_HZ_RANGE as RATE_HZ_RANGE  # re-exported: the protocol's
+from controller.params import TICKS_PER_REV_RANGE as TICKS_PER_REV_RANGE
 
 PROTOCOL_VERSION = 1
 MAX_FRAME_BYTES = 96  # longest legal line, '$' .. '\n' inclusive
@@ -22,8 +26,6 @@ SEQ_MODULO = 65536  # sequence numbers are uint16 and wrap
 
 DEFAULT_WATCHDOG_MS = 250
 WATCHDOG_MS_RANGE = (50, 5000)
-TICKS_PER_REV_RANGE = (1, 1_000_000)
-RATE_HZ_RANGE = (1, 200)
 PWM_FULL_SCALE = 1000  # duty 1.0 == 1000 per-mille
 
 INT32_MIN = -(2**31)
@@ -37,13 +39,9 @@ _FIRMWARE_RE = re.compile(rb"[A-Za-z0-9_.\-]{1,24}\Z")
 
 
 def crc16_ccitt(data: bytes, crc: int = 0xFFFF) -> int:
-    """CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF, no reflection, no final xor)."""
-    for byte in data:
-        crc ^= byte << 8
-        for _ in range(8):
-            crc = ((crc << 1) ^ 0x1021) if crc & 0x8000 else (crc << 1)
-            crc &= 0xFFFF
-    return crc
+    """CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF, no reflection, no final xor): the
+    standard library's ``binascii.crc_hqx`` started at 0xFFFF."""
+    return binascii.crc_hqx(data, crc)
 
 
 # --- frame types ------------------------------------------------------------------------------

@@ -1,23 +1,32 @@
 """Who may do what at the console: bearer tokens and roles, the control lease, the audit log.
 
-Two roles: ``operator`` (may command) and ``viewer`` (read only). Among operator sessions
-exactly one holds the control lease at a time; the lease is kept alive by that session's
-telemetry websocket and released (feeder to hold) when the socket stays silent too long.
-Every command is appended to a JSONL audit log (who, what, when, accepted or refused).
+Two roles: ``operator`` (may command) and ``viewer`` (read only). A session id (chosen by the
+client, random in the dashboard) is bound to the credential that first presented it, so nobody
+else can act in it. Among operator sessions exactly one holds the control lease at a time;
+only that session's own requests and telemetry websocket keep it alive, and it is released
+(feeder to hold) when they stay silent too long. Nobody else learns the holder's session id:
+lease views carry an opaque tag of it. Every command is appended to a JSONL audit log (who,
+what, when, accepted or refused).
 """
 
 from __future__ import annotations
 
+import asyncio
 import enum
+import hashlib
 import hmac
 import json
 import os
+import secrets
 import threading
 import time
+from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+from app.jsonable import to_jsonable
 
 
 class Role(enum.StrEnum):
@@ -25,36 +34,92 @@ class Role(enum.StrEnum):
     VIEWER = "viewer"
 
 
+_TAG_SALT = secrets.token_bytes(16)  # per process: tags cannot be precomputed
+
+
+def session_tag(session: str) -> str:
+    """An opaque, stable tag of a session id: shows who holds the lease without telling the
+    id itself (which would let anybody present it as theirs)."""
+    return hashlib.sha256(_TAG_SALT + session.encode()).hexdigest()[:16]
+
+
 @dataclass(frozen=True, slots=True)
 class Principal:
-    """An authenticated caller: its role, its browser session and a display name."""
+    """An authenticated caller: its role, the credential it presented, its session and a
+    display name."""
 
     role: Role
     session: str
     name: str
     client: str = ""
+    credential: str = ""  # which credential (token) authenticated it; sessions bind to it
 
     @property
     def who(self) -> str:
-        return f"{self.name} ({self.role.value}, session {self.session[:8]})"
+        return f"{self.name} ({self.role.value}, session {self.session_tag[:8]})"
+
+    @property
+    def session_tag(self) -> str:
+        return session_tag(self.session)
+
+
+@dataclass(frozen=True, slots=True)
+class Credential:
+    """A bearer token's identity: its role and a stable id (sessions are bound to the id)."""
+
+    id: str
+    role: Role
 
 
 class TokenAuthority:
-    """Maps bearer tokens to roles (constant-time comparison)."""
+    """Maps bearer tokens to credentials (constant-time comparison of every known token)."""
 
     def __init__(self, operator_token: str, viewer_token: str) -> None:
         if operator_token == viewer_token:
             raise ValueError("operator and viewer tokens must differ")
-        self._tokens = ((operator_token, Role.OPERATOR), (viewer_token, Role.VIEWER))
+        self._tokens = (
+            (operator_token.encode(), Credential("operator", Role.OPERATOR)),
+            (viewer_token.encode(), Credential("viewer", Role.VIEWER)),
+        )
 
-    def role_of(self, token: str | None) -> Role | None:
+    def identify(self, token: str | None) -> Credential | None:
         if not token:
             return None
-        found: Role | None = None
-        for known, role in self._tokens:
-            if hmac.compare_digest(known.encode(), token.encode()):
-                found = role
+        given = token.encode()
+        found: Credential | None = None
+        for known, credential in self._tokens:
+            if hmac.compare_digest(known, given):
+                found = credential
         return found
+
+    def role_of(self, token: str | None) -> Role | None:
+        credential = self.identify(token)
+        return credential.role if credential is not None else None
+
+
+class SessionTaken(Exception):  # noqa: N818 - the name is the contract
+    """A session id presented with another credential than the one it is bound to (403)."""
+
+
+class SessionBook:
+    """Session ids bound to the credential that first presented them (thread-safe, bounded:
+    the least recently used bindings are forgotten first)."""
+
+    def __init__(self, capacity: int = 10_000) -> None:
+        self._capacity = capacity
+        self._bound: OrderedDict[str, str] = OrderedDict()
+        self._lock = threading.Lock()
+
+    def bind(self, session: str, credential: str) -> None:
+        """Bind ``session`` to ``credential``, or raise SessionTaken when another holds it."""
+        with self._lock:
+            owner = self._bound.get(session)
+            if owner is not None and owner != credential:
+                raise SessionTaken("this session belongs to another credential: use your own")
+            self._bound[session] = credential
+            self._bound.move_to_end(session)
+            while len(self._bound) > self._capacity:
+                self._bound.popitem(last=False)
 
 
 class LeaseError(Exception):
@@ -75,14 +140,16 @@ class LeaseInfo:
 
 @dataclass(frozen=True, slots=True)
 class LeaseView:
-    """What everybody may see about the lease."""
+    """What everybody may see about the lease (the API's lease schema). The holder's session
+    appears only as a tag: compare it with your own ``session_tag``."""
 
-    holder_session: str | None
+    holder_tag: str | None
     holder_name: str | None
     since_wall_s: float | None
-    silent_s: float | None
+    silent_s: float | None  # how long the holder has been silent, s
     requested_by: str | None
     timeout_s: float
+    you_hold_it: bool = False
 
 
 class ControlLease:
@@ -95,16 +162,18 @@ class ControlLease:
         self._holder: LeaseInfo | None = None
         self._requested_by: str | None = None
 
-    def view(self) -> LeaseView:
+    def view(self, who: Principal | None = None) -> LeaseView:
+        """The lease as ``who`` (None: anybody) may see it."""
         with self._lock:
             h = self._holder
             return LeaseView(
-                holder_session=h.session if h else None,
+                holder_tag=session_tag(h.session) if h else None,
                 holder_name=h.name if h else None,
                 since_wall_s=h.since_wall_s if h else None,
                 silent_s=(self._clock() - h.last_seen_s) if h else None,
                 requested_by=self._requested_by,
                 timeout_s=self.timeout_s,
+                you_hold_it=h is not None and who is not None and h.session == who.session,
             )
 
     def holder(self) -> LeaseInfo | None:
@@ -113,6 +182,8 @@ class ControlLease:
 
     def acquire(self, who: Principal, force: bool = False) -> LeaseInfo:
         """Take the lease if it is free or ours (or forced); else LeaseError."""
+        if who.role is not Role.OPERATOR:
+            raise LeaseError("only an operator can hold the control lease", self.holder())
         with self._lock:
             h = self._holder
             if h is not None and h.session != who.session and not force:
@@ -133,7 +204,7 @@ class ControlLease:
         with self._lock:
             if self._holder is not None and self._holder.session != who.session:
                 self._requested_by = who.name
-        return self.view()
+        return self.view(who)
 
     def release(self, who: Principal) -> bool:
         with self._lock:
@@ -143,11 +214,13 @@ class ControlLease:
                 return True
             return False
 
-    def touch(self, session: str) -> None:
-        """The holder's websocket (or a command) showed it is alive."""
+    def touch(self, who: Principal) -> None:
+        """The holder's own request or websocket showed it is alive (nobody else's can)."""
+        if who.role is not Role.OPERATOR:
+            return
         with self._lock:
             h = self._holder
-            if h is not None and h.session == session:
+            if h is not None and h.session == who.session:
                 self._holder = LeaseInfo(h.session, h.name, h.since_wall_s, self._clock())
 
     def expire(self) -> LeaseInfo | None:
@@ -159,14 +232,6 @@ class ControlLease:
                 self._requested_by = None
                 return h
             return None
-
-
-def _json_default(value: Any) -> Any:
-    if isinstance(value, enum.Enum):
-        return value.value
-    if isinstance(value, Path):
-        return str(value)
-    return repr(value)
 
 
 class AuditLog:
@@ -201,12 +266,25 @@ class AuditLog:
             "status": status,
             "reason": reason,
         }
-        line = json.dumps(entry, default=_json_default, allow_nan=False, sort_keys=True)
+        line = json.dumps(to_jsonable(entry), allow_nan=False, sort_keys=True)
         with self._lock, self.path.open("a", encoding="utf-8") as fh:
             fh.write(line + "\n")
             fh.flush()
             os.fsync(fh.fileno())
         return entry
+
+    async def arecord(
+        self,
+        who: Principal | None,
+        action: str,
+        body: Any,
+        accepted: bool,
+        status: int,
+        reason: str = "",
+    ) -> dict[str, Any]:
+        """:meth:`record` from async code: the write and its fsync run in a worker thread, so
+        a slow disk never stalls the event loop that serves every console."""
+        return await asyncio.to_thread(self.record, who, action, body, accepted, status, reason)
 
     def tail(self, n: int) -> list[dict[str, Any]]:
         if not self.path.exists():

@@ -1,7 +1,8 @@
 """`create_app(settings)`: the FastAPI console and the lifespan that owns the runtime.
 
 The lifespan builds and starts the runtime (simulated plant or hardware rig), re-applies the
-persisted controller configuration, starts the viser 3D view on its own port and the lease
+persisted controller configuration, starts the viser 3D view (loopback, internal port, proxied
+under /viewer by `app.api.viewer`) and the lease
 watchdog; on exit it stops the view and the runtime, which leaves the feeder in hold. Run it
 with ONE uvicorn worker: the process owns the hardware.
 """
@@ -10,7 +11,6 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import importlib
 import importlib.metadata
 import logging
 from collections.abc import AsyncIterator, Callable, Sequence
@@ -21,17 +21,24 @@ from typing import Any
 from fastapi import APIRouter, FastAPI
 from fastapi.responses import FileResponse
 from fastapi.staticfiles import StaticFiles
-from pydantic import ValidationError
 
-from app.api import errors
+from app.api import errors, viewer
 from app.api.auth import AuditLog, ControlLease, Principal, Role, TokenAuthority
 from app.api.deps import ConfigStore, Console
+from app.api.edge import EdgeGuard, EdgePolicy
 from app.api.routes import commands, lease, sim, status
 from app.api.routes import config as config_routes
 from app.api.settings import Settings
 from app.api.ws import router as ws_router
+from app.missions import routes as missions_routes
+from app.recording import replay
+from app.recording import routes as recording_routes
+from app.recording.recorder import recorder_for
+from app.recording.wiring import RecordedRuntime
 from app.runtime.api import RuntimeAPI
 from controller.commands import Stop
+from controller.config import ControllerConfig
+from controller.trajectories import TRAJECTORIES
 
 log = logging.getLogger(__name__)
 
@@ -105,20 +112,6 @@ def cached_gap_table(vsystem: Any, cache_dir: Path) -> Any:
     return table
 
 
-def _trajectory_names() -> list[str]:
-    try:
-        from controller.trajectories import TRAJECTORIES
-    except ImportError:
-        return []
-    return sorted(TRAJECTORIES)
-
-
-def _config_type() -> Any:
-    from controller.config import ControllerConfig
-
-    return ControllerConfig
-
-
 async def _apply_persisted_config(console: Console, config_type: Any) -> None:
     store = console.config_store
     try:
@@ -130,8 +123,8 @@ async def _apply_persisted_config(console: Console, config_type: Any) -> None:
     if data is None:
         return
     try:
-        config = config_routes.validate_config(config_type, data)
-    except ValidationError as exc:
+        config = config_routes.validate_config(config_type, data, console.runtime.config())
+    except ValueError as exc:  # the rules of PUT /config, one line
         log.warning("ignoring invalid persisted config (version %d): %s", version, exc)
         return
     result = await console.runtime.update_config(config)
@@ -147,38 +140,20 @@ async def _lease_watchdog(console: Console) -> None:
         if expired is None:
             continue
         who = Principal(Role.OPERATOR, expired.session, expired.name)
+        audit = console.audit.arecord
         reason = f"lease of {expired.name} expired (silent > {console.lease.timeout_s:g} s)"
         try:
             result = await console.runtime.submit(Stop(source="lease-timeout"), 1.0)
-            console.audit.record(who, "lease.expired+stop", None, result.accepted, 200, reason)
+            await audit(who, "lease.expired+stop", None, result.accepted, 200, reason)
         except Exception as exc:
-            console.audit.record(who, "lease.expired+stop", None, False, 503, f"{reason}: {exc}")
+            await audit(who, "lease.expired+stop", None, False, 503, f"{reason}: {exc}")
 
 
-def _recorded(runtime: Any, settings: Settings) -> Any:
+def _recorded(runtime: RuntimeAPI, settings: Settings) -> RuntimeAPI:
     """Wrap the runtime in the recorder (app.recording) unless disabled or already wrapped."""
-    if not settings.record or not callable(getattr(runtime, "add_observer", None)):
-        return runtime
-    try:
-        from app.recording.recorder import recorder_for
-        from app.recording.wiring import RecordedRuntime
-    except ImportError:
-        return runtime
-    if isinstance(runtime, RecordedRuntime):
+    if not settings.record or isinstance(runtime, RecordedRuntime):
         return runtime
     return RecordedRuntime(runtime, recorder_for(runtime, settings.data_dir))
-
-
-def _optional_routers() -> list[APIRouter]:
-    """The recordings and missions REST routers, when those packages are part of the build."""
-    routers: list[APIRouter] = []
-    for module_name in ("app.recording.routes", "app.recording.replay", "app.missions.routes"):
-        try:
-            module = importlib.import_module(module_name)
-        except ImportError:
-            continue
-        routers.append(module.router)
-    return routers
 
 
 def create_app(
@@ -190,24 +165,30 @@ def create_app(
     `extra_routers` are mounted under /api/v1 (they may use `app.api.deps`)."""
     settings = (settings or Settings()).with_tokens()
     factory = runtime_factory or default_runtime_factory
-    config_type = _config_type()
+    config_type = ControllerConfig
+    assert settings.operator_token is not None and settings.viewer_token is not None
+    tokens = TokenAuthority(
+        settings.operator_token.get_secret_value(), settings.viewer_token.get_secret_value()
+    )
+    policy = EdgePolicy.build(
+        hosts=[*settings.allowed_hosts, settings.host],
+        origins=settings.allowed_origins,
+        frame_ancestors=settings.frame_ancestors,
+        token_ok=lambda token: tokens.identify(token) is not None,
+    )
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        assert settings.operator_token is not None and settings.viewer_token is not None
         settings.data_dir.mkdir(parents=True, exist_ok=True)
         runtime = _recorded(factory(settings), settings)
         console = Console(
             settings=settings,
             runtime=runtime,
-            tokens=TokenAuthority(
-                settings.operator_token.get_secret_value(),
-                settings.viewer_token.get_secret_value(),
-            ),
+            tokens=tokens,
             lease=ControlLease(settings.lease_timeout_s),
             audit=AuditLog(settings.data_dir / "audit.jsonl"),
             config_store=ConfigStore(settings.data_dir / "controller-config.json"),
-            trajectories=_trajectory_names() if runtime.plant_kind == "sim" else [],
+            trajectories=sorted(TRAJECTORIES) if runtime.plant_kind == "sim" else [],
             viewer_url=settings.resolved_viewer_url() if settings.viewer_enabled else None,
         )
         scene: Any = None
@@ -218,7 +199,8 @@ def create_app(
             if settings.viewer_enabled:
                 from app.scene3d import SceneView
 
-                scene = SceneView(console, asyncio.get_running_loop())
+                # loopback only, internal port: browsers come through the /viewer proxy
+                scene = SceneView(runtime, settings.viewer_port, settings.scene_rate_hz)
                 scene.start()
             watchdog = asyncio.create_task(_lease_watchdog(console), name="lease-watchdog")
             app.state.console = console
@@ -251,6 +233,7 @@ def create_app(
     )
     app.state.settings = settings
     app.state.console = None
+    app.add_middleware(EdgeGuard, policy=lambda: policy)  # outermost: before any body is read
     errors.install(app)
     api = APIRouter(prefix="/api/v1")
     api.include_router(status.router)
@@ -260,9 +243,11 @@ def create_app(
     api.include_router(sim.router)
     api.include_router(ws_router)
     app.include_router(api)
+    app.include_router(viewer.router)  # /api/v1/viewer/ticket and the /viewer proxy
+    app.state.viewer_door = viewer.ViewerDoor()
 
-    for router in (*_optional_routers(), *extra_routers):  # before the static files
-        app.include_router(router, prefix="/api/v1")
+    for router in (recording_routes.router, replay.router, missions_routes.router, *extra_routers):
+        app.include_router(router, prefix="/api/v1")  # before the static files
 
     @app.get("/register_service", include_in_schema=False)
     def _register_service() -> dict[str, str]:

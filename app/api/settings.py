@@ -8,15 +8,39 @@ from __future__ import annotations
 
 import secrets
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import Field, SecretStr, model_validator
+from pydantic import Field, SecretStr, StringConstraints, model_validator
 from pydantic_settings import (
     BaseSettings,
     PydanticBaseSettingsSource,
     SettingsConfigDict,
     TomlConfigSettingsSource,
 )
+
+MIN_TOKEN_CHARS = 32  # 128 bits even as hex; generated tokens have 256 bits
+
+HostName = Annotated[
+    str,
+    StringConstraints(
+        strip_whitespace=True,
+        to_lower=True,
+        min_length=1,
+        max_length=253,
+        pattern=r"^[a-z0-9]([a-z0-9\-]{0,61}[a-z0-9])?(\.[a-z0-9]([a-z0-9\-]{0,61}[a-z0-9])?)*$",
+    ),
+]
+Origin = Annotated[
+    str,
+    StringConstraints(
+        strip_whitespace=True,
+        to_lower=True,
+        max_length=300,
+        pattern=r"^https?://[a-z0-9.\-\[\]:]+(:[0-9]{1,5})?$",
+    ),
+]
+
+VIEWER_PATH = "/viewer/"  # the console's proxy of the 3D view (app.api.viewer)
 
 
 class Settings(BaseSettings):
@@ -32,11 +56,18 @@ class Settings(BaseSettings):
     host: str = Field(default="127.0.0.1", description="Interface the web console binds to.")
     port: int = Field(default=8000, ge=1, le=65535, description="TCP port of the web console.")
     viewer_enabled: bool = Field(default=True, description="Start the viser 3D view.")
-    viewer_port: int = Field(default=8080, ge=1, le=65535, description="TCP port of the 3D view.")
+    viewer_port: int = Field(
+        default=0,
+        ge=0,
+        le=65535,
+        description="Internal TCP port of the viser 3D view, bound on 127.0.0.1 only (0 = a free "
+        "one); browsers reach the view through the console's port under /viewer/.",
+    )
     viewer_url: str | None = Field(
         default=None,
         max_length=500,
-        description="URL the browser uses for the 3D view (default http://<host>:<viewer_port>).",
+        description="Where the dashboard loads the 3D view from, relative to the console's page "
+        "(default /viewer/: the console's own port, same tokens).",
     )
     scene_rate_hz: float = Field(
         default=30.0, gt=0.0, le=30.0, allow_inf_nan=False, description="3D view refresh rate, Hz."
@@ -98,6 +129,25 @@ class Settings(BaseSettings):
     static_dir: Path | None = Field(
         default=None, description="Dashboard files (default: the repository's static/ directory)."
     )
+    allowed_hosts: list[HostName] = Field(
+        default_factory=list,
+        max_length=64,
+        description="Host names the console answers to besides IP literals, localhost and "
+        "this machine's name (e.g. blueos.local); any other Host header is refused (400), "
+        "which defeats DNS rebinding.",
+    )
+    allowed_origins: list[Origin] = Field(
+        default_factory=list,
+        max_length=64,
+        description="Browser origins besides the console's own that may open its websockets "
+        "and send it commands (e.g. http://blueos.local for BlueOS, Cockpit's origin).",
+    )
+    frame_ancestors: list[Origin] = Field(
+        default_factory=list,
+        max_length=64,
+        description="Origins that may embed the console in a frame besides its own "
+        "(BlueOS, Cockpit); sent as the CSP frame-ancestors directive.",
+    )
 
     @model_validator(mode="after")
     def _tokens_differ(self) -> Settings:
@@ -105,8 +155,11 @@ class Settings(BaseSettings):
         if op is not None and vw is not None and op.get_secret_value() == vw.get_secret_value():
             raise ValueError("operator_token and viewer_token must differ")
         for name, tok in (("operator_token", op), ("viewer_token", vw)):
-            if tok is not None and len(tok.get_secret_value()) < 8:
-                raise ValueError(f"{name}: at least 8 characters")
+            if tok is not None and len(tok.get_secret_value()) < MIN_TOKEN_CHARS:
+                raise ValueError(
+                    f"{name}: at least {MIN_TOKEN_CHARS} characters (128 bits); generate one "
+                    "with: python -c 'import secrets; print(secrets.token_urlsafe(32))'"
+                )
         return self
 
     @classmethod
@@ -128,9 +181,9 @@ class Settings(BaseSettings):
         """A copy with both tokens set (random ones where unset)."""
         updates: dict[str, Any] = {}
         if self.operator_token is None:
-            updates["operator_token"] = SecretStr(secrets.token_urlsafe(24))
+            updates["operator_token"] = SecretStr(secrets.token_urlsafe(32))
         if self.viewer_token is None:
-            updates["viewer_token"] = SecretStr(secrets.token_urlsafe(24))
+            updates["viewer_token"] = SecretStr(secrets.token_urlsafe(32))
         return self.model_copy(update=updates) if updates else self
 
     @property
@@ -142,7 +195,7 @@ class Settings(BaseSettings):
         return f"{base}?token={token}" if token else base
 
     def resolved_viewer_url(self) -> str:
-        return self.viewer_url or f"http://{self.browser_host}:{self.viewer_port}/"
+        return self.viewer_url or VIEWER_PATH
 
 
 def load_settings(toml_file: Path | None = None, **overrides: Any) -> Settings:
