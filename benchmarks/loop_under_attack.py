@@ -36,6 +36,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import contextlib
+import gc
 import http.client
 import inspect
 import itertools
@@ -49,6 +50,7 @@ import sys
 import tempfile
 import threading
 import time
+import traceback
 from pathlib import Path
 from typing import Any
 
@@ -103,6 +105,41 @@ class Probe:
         self.records: list[tuple[int, float, float, float, float]] = []
         self.deadline_s: float | None = None
         self.wake_late_s = 0.0
+        # garbage-collector pauses (start_monotonic_s, duration_ms, generation): a collection
+        # holds the GIL, so it stops every thread of the process, the loop's included
+        self.gc_pauses: list[tuple[float, float, int]] = []
+        self._gc_t0 = 0.0
+        self.stalls: list[tuple[float, float, dict[str, list[str]]]] = []
+
+    def sample(self, every_s: float = 0.005, stall_s: float = 0.03) -> None:
+        """A thread that wakes every ``every_s``: when it gets the GIL ``stall_s`` late, it
+        notes where every other thread is (the one that held the GIL is just past it)."""
+        me = threading.get_ident()
+        names = {t.ident: t.name for t in threading.enumerate()}
+        while True:
+            t0 = time.monotonic()
+            time.sleep(every_s)
+            late = time.monotonic() - t0 - every_s
+            if late < stall_s:
+                continue
+            where = {}
+            for ident, frame in sys._current_frames().items():
+                if ident == me:
+                    continue
+                if ident not in names:
+                    names = {t.ident: t.name for t in threading.enumerate()}
+                stack = traceback.extract_stack(frame)[-6:]
+                where[names.get(ident, str(ident))] = [
+                    f"{Path(f.filename).name}:{f.lineno} {f.name}" for f in stack
+                ]
+            self.stalls.append((t0, late * 1e3, where))
+
+    def on_gc(self, phase: str, info: dict[str, Any]) -> None:
+        now = time.monotonic()
+        if phase == "start":
+            self._gc_t0 = now
+        else:
+            self.gc_pauses.append((self._gc_t0, (now - self._gc_t0) * 1e3, info["generation"]))
 
     def observe(self, snap: Any) -> None:
         now = time.monotonic()
@@ -133,6 +170,9 @@ def _serve(args: argparse.Namespace) -> int:
     if args.switch_interval is not None:
         sys.setswitchinterval(args.switch_interval)
     probe = Probe()
+    gc.callbacks.append(probe.on_gc)
+    if args.sample_stalls:
+        threading.Thread(target=probe.sample, name="stall-sampler", daemon=True).start()
 
     class ProbeClock(RealTimeClock):
         async def sleep_until(self, deadline_s: float) -> None:
@@ -181,7 +221,13 @@ def _serve(args: argparse.Namespace) -> int:
     @bench.get("/probe")
     def get_probe(since: int = 0) -> dict[str, Any]:
         n = len(probe.records)
-        return {"n": n, "mono": time.monotonic(), "records": probe.records[since:n]}
+        return {
+            "n": n,
+            "mono": time.monotonic(),
+            "records": probe.records[since:n],
+            "gc_pauses": list(probe.gc_pauses),
+            "stalls": list(probe.stalls),
+        }
 
     @bench.post("/audit-stall")
     def audit_stall(request: Request, stall_s: float) -> dict[str, Any]:
@@ -368,6 +414,8 @@ class Server:
             cmd += ["--switch-interval", str(args.switch_interval)]
         if args.rt_priority:
             cmd += ["--rt-priority", str(args.rt_priority)]
+        if args.sample_stalls:
+            cmd.append("--sample-stalls")
         env = {**os.environ, "PYTHONPATH": str(ROOT), "PYTHONUNBUFFERED": "1"}
         self.proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=sys.stderr)
 
@@ -465,6 +513,13 @@ def run_scenario(srv: Server, name: str, seconds: float, loop_hz: float) -> dict
     expected = (m1 - m0) * loop_hz
     period = 1.0 / loop_hz
     skipped = sum(max(0, round((b[1] - a[1]) / period) - 1) for a, b in itertools.pairwise(recs))
+    pauses = [g for g in mark1["gc_pauses"] if m0 <= g[0] <= m1]
+    slow = [r for r in recs if r[3] > LATE_MAX_MS]
+    slow_in_gc = sum(
+        1
+        for r in slow
+        if any(g[0] < r[4] and g[0] + g[1] / 1e3 > r[4] - r[3] / 1e3 for g in pauses)
+    )
     return {
         "scenario": name,
         "what": DESCRIPTIONS[name],
@@ -478,6 +533,12 @@ def run_scenario(srv: Server, name: str, seconds: float, loop_hz: float) -> dict
         "jitter_max_ms": max(jitter, default=float("nan")),
         "late_p99_ms": percentile(late, 99),
         "late_max_ms": max(late, default=float("nan")),
+        "gc_pauses": len(pauses),
+        "gc_max_ms": max((g[1] for g in pauses), default=0.0),
+        "gc_total_ms": sum(g[1] for g in pauses),
+        "late_ticks": len(slow),
+        "late_ticks_during_gc": slow_in_gc,
+        "stalls": [x for x in mark1["stalls"] if m0 <= x[0] <= m1],
         "attacker": attacker,
     }
 
@@ -570,6 +631,12 @@ def _print_table(s: dict[str, Any]) -> None:
         f"targets: kept >= {100 * t['kept_min']:g} %, jitter p99 <= {t['jitter_p99_ratio_max']:g}"
         f"x idle, late max <= {t['late_max_ms']:g} ms: {'PASS' if s['pass'] else 'FAIL'}"
     )
+    for r in [s["idle"], *s["scenarios"], s["idle_end"]]:
+        print(
+            f"  {r['scenario']}: {r['gc_pauses']} GC pauses (max {r['gc_max_ms']:.1f} ms, total "
+            f"{r['gc_total_ms']:.0f} ms); ticks later than {LATE_MAX_MS:g} ms: {r['late_ticks']}, "
+            f"{r['late_ticks_during_gc']} of them during a GC pause"
+        )
     for r in s["scenarios"]:
         if r["attacker"]:
             print(f"  {r['scenario']}: attacker {r['attacker']}")
@@ -709,6 +776,11 @@ def main(argv: list[str] | None = None) -> int:
         default=0,
         metavar="N",
         help="SCHED_FIFO N for the loop (its thread, or the whole process for an inline loop)",
+    )
+    ap.add_argument(
+        "--sample-stalls",
+        action="store_true",
+        help="note where the server's threads are when a 5 ms sampler wakes 30 ms late",
     )
     ap.add_argument("--settle", type=float, default=3.0, help="seconds after start-up")
     ap.add_argument("--start-timeout", type=float, default=300.0)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import gc
 import importlib.metadata
 import logging
 from collections.abc import AsyncIterator, Callable, Sequence
@@ -205,6 +206,10 @@ def create_app(
             watchdog = asyncio.create_task(_lease_watchdog(console), name="lease-watchdog")
             app.state.console = console
             app.state.scene = scene
+            # the start-up heap (plant, kernels, 3D view, web app) out of the collector's way:
+            # a full collection holds the GIL, which the loop's thread shares (docs/runtime.md)
+            gc.collect()
+            gc.freeze()
             yield
         finally:
             app.state.console = None
