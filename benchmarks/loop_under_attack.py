@@ -143,17 +143,18 @@ class Probe:
 
     def observe(self, snap: Any) -> None:
         now = time.monotonic()
-        if self.deadline_s is None:  # the first tick (no sleep before it)
-            return
-        self.records.append(
-            (
-                snap.seq,
-                snap.t_s,
-                self.wake_late_s * 1e3,
-                (now - self.deadline_s) * 1e3,
-                now,
-            )
-        )
+        loop = snap.loop
+        if hasattr(loop, "tick_lateness_ms"):  # the tick's own figures (any isolation)
+            if snap.seq == 0:
+                return
+            jitter_ms = loop.tick_lateness_ms
+            late_ms = loop.tick_lateness_ms + loop.tick_compute_ms
+        else:  # older runtimes: the probe clock's figures
+            if self.deadline_s is None:  # the first tick (no sleep before it)
+                return
+            jitter_ms = self.wake_late_s * 1e3
+            late_ms = (now - self.deadline_s) * 1e3
+        self.records.append((snap.seq, snap.t_s, jitter_ms, late_ms, now))
 
 
 def _serve(args: argparse.Namespace) -> int:
@@ -190,17 +191,31 @@ def _serve(args: argparse.Namespace) -> int:
             print(f"SCHED_FIFO {args.rt_priority}: the whole process", file=sys.stderr)
 
     def runtime_factory(settings: Settings) -> Any:
-        """default_runtime_factory's simulated plant, on the probe's clock."""
+        """default_runtime_factory's simulated plant, in a thread (on the probe's clock) or in
+        a process of its own (``--isolation process``)."""
         scenario = default_scenario()
         table = cached_gap_table(scenario.vsystem, settings.data_dir / "cache")
-        rt = build_sim_runtime(
-            scenario=scenario,
-            loop_hz=settings.loop_hz,
-            seed=settings.sim_seed,
-            gap_table=table,
-            clock=ProbeClock(spin_s=settings.loop_spin_s),
-            **extra,
-        )
+        rt: Any
+        if args.isolation == "process":
+            from app.runtime.factory import spawn_sim_runtime
+
+            rt = spawn_sim_runtime(
+                scenario=scenario,
+                loop_hz=settings.loop_hz,
+                seed=settings.sim_seed,
+                gap_table=table,
+                spin_s=settings.loop_spin_s,
+                **extra,
+            )
+        else:
+            rt = build_sim_runtime(
+                scenario=scenario,
+                loop_hz=settings.loop_hz,
+                seed=settings.sim_seed,
+                gap_table=table,
+                clock=ProbeClock(spin_s=settings.loop_spin_s),
+                **extra,
+            )
         rt.add_observer(probe.observe)
         return rt
 
@@ -416,6 +431,7 @@ class Server:
             cmd += ["--rt-priority", str(args.rt_priority)]
         if args.sample_stalls:
             cmd.append("--sample-stalls")
+        cmd += ["--isolation", args.isolation]
         env = {**os.environ, "PYTHONPATH": str(ROOT), "PYTHONUNBUFFERED": "1"}
         self.proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=sys.stderr)
 
@@ -582,6 +598,7 @@ def attack_main(args: argparse.Namespace) -> int:
         "body_limit": args.body_limit,
         "switch_interval_s": args.switch_interval,
         "rt_priority": args.rt_priority,
+        "isolation": args.isolation,
         "viewer": not args.no_viewer,
         "server_ready_s": ready_s,
         "idle": idle,
@@ -606,7 +623,8 @@ def _print_table(s: dict[str, Any]) -> None:
     print(
         f"loop {s['loop_hz']:g} Hz, {s['seconds']:g} s per scenario, 3D view "
         f"{'on' if s['viewer'] else 'off'}, body limit {s['body_limit'] or 'none'}, switch "
-        f"interval {s['switch_interval_s'] or 'default'}, SCHED_FIFO {s.get('rt_priority') or 'no'}"
+        f"interval {s['switch_interval_s'] or 'default'}, "
+        f"SCHED_FIFO {s.get('rt_priority') or 'no'}, loop in its own {s.get('isolation', 'thread')}"
     )
     print(
         f"{'scenario':<48} {'kept':>7} {'jit p50':>8} {'jit p99':>8} {'ratio':>6} "
@@ -781,6 +799,12 @@ def main(argv: list[str] | None = None) -> int:
         "--sample-stalls",
         action="store_true",
         help="note where the server's threads are when a 5 ms sampler wakes 30 ms late",
+    )
+    ap.add_argument(
+        "--isolation",
+        choices=("thread", "process"),
+        default="thread",
+        help="the loop in its own thread (the console's default) or its own process",
     )
     ap.add_argument("--settle", type=float, default=3.0, help="seconds after start-up")
     ap.add_argument("--start-timeout", type=float, default=300.0)

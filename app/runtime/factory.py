@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from app.runtime.clock import Clock, LockstepClock, RealTimeClock
+from app.runtime.process import ProcessRuntime
 from app.runtime.runtime import Runtime
 from app.runtime.sim import SimControls
 from controller.commands import Mode
@@ -126,6 +127,49 @@ def build_sim_runtime(
     )
 
 
+@dataclasses.dataclass(frozen=True)
+class SimRecipe:
+    """:func:`build_sim_runtime`'s arguments on a real-time clock (``spin_s``), picklable: the
+    runtime process builds the runtime from it (:func:`spawn_sim_runtime`)."""
+
+    scenario: PlantScenario | None = None
+    seed: int = 0
+    loop_hz: float = 25.0
+    spin_s: float = 0.0
+    config: ControllerConfig | None = None
+    initial_mode: Mode = Mode.HOLD
+    gap_table: GapSpeedTable | None = None
+    flex: FlexChainConfig | None = None
+    plant_snapshots: bool = True
+    stats_window: int = 2048
+    rt_priority: int = 0
+
+    def clock(self) -> Clock:
+        return RealTimeClock(spin_s=self.spin_s)
+
+    def __call__(self) -> Runtime:
+        return build_sim_runtime(
+            scenario=self.scenario,
+            seed=self.seed,
+            loop_hz=self.loop_hz,
+            clock=self.clock(),
+            config=self.config,
+            initial_mode=self.initial_mode,
+            gap_table=self.gap_table,
+            flex=self.flex,
+            plant_snapshots=self.plant_snapshots,
+            stats_window=self.stats_window,
+            rt_priority=self.rt_priority,
+        )
+
+
+def spawn_sim_runtime(**recipe: Any) -> ProcessRuntime:
+    """The simulated plant's runtime in a process of its own (docs/runtime.md, "Isolation"):
+    the keyword arguments of :class:`SimRecipe`. Returns once the plant is built and its kernels
+    compiled; ``start()`` starts the clock."""
+    return ProcessRuntime(SimRecipe(**recipe))
+
+
 def flex_chain_config_for(rig: HardwareConfig) -> FlexChainConfig:
     """The Section 4.1 chain of a rig: its ADC, divider, centring and calibration file."""
     from hardware.hw_rig import load_flex_calibration
@@ -194,3 +238,35 @@ def build_hardware_runtime(
     hz = loop_hz if loop_hz is not None else config_hz
     clock = clock if clock is not None else RealTimeClock()
     return Runtime(rig, controller, hz, clock, rt_priority=rt_priority)
+
+
+@dataclasses.dataclass(frozen=True)
+class HardwareRecipe:
+    """:func:`build_hardware_runtime`'s arguments, picklable (:func:`spawn_hardware_runtime`)."""
+
+    rig_config: str
+    loop_hz: float | None = None
+    spin_s: float = 0.0
+    rt_priority: int = 0
+
+    def __call__(self) -> Runtime:
+        return build_hardware_runtime(
+            self.rig_config,
+            loop_hz=self.loop_hz,
+            clock=RealTimeClock(spin_s=self.spin_s),
+            rt_priority=self.rt_priority,
+        )
+
+
+def spawn_hardware_runtime(
+    rig_config: str | Path,
+    *,
+    loop_hz: float | None = None,
+    spin_s: float = 0.0,
+    rt_priority: int = 0,
+) -> ProcessRuntime:
+    """A hardware rig's runtime in a process of its own: the drivers are opened there (the
+    serial port and the MAVLink socket belong to that process)."""
+    return ProcessRuntime(
+        HardwareRecipe(str(rig_config), loop_hz=loop_hz, spin_s=spin_s, rt_priority=rt_priority)
+    )

@@ -1,6 +1,7 @@
 """`Publisher`: the newest snapshot, the per-tick observers and the conflated subscriptions.
 
-The thread that publishes (the loop's thread) calls :meth:`Publisher.emit`; observers are called
+The thread that publishes (the loop's thread, or the receiver thread of a
+:class:`~app.runtime.process.ProcessRuntime`) calls :meth:`Publisher.emit`; observers are called
 synchronously in that thread; subscriptions are read on the event loops of the edges and woken
 there: directly when the publishing thread runs that loop (lock-step, inline), else with one
 ``loop.call_soon_threadsafe`` per loop per snapshot at most, and none while the previous one is
