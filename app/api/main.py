@@ -59,28 +59,35 @@ BLUEOS_SERVICE = {
 
 def default_runtime_factory(settings: Settings) -> RuntimeAPI:
     """The simulated plant, or the hardware rig described by `settings.rig_config` (serial
-    feeder board, ArduSub, flex sensor: ``app.runtime.factory.build_hardware_runtime``)."""
+    feeder board, ArduSub, flex sensor: ``app.runtime.factory.build_hardware_runtime``), in a
+    process of its own or in a thread (`settings.loop_isolation`)."""
+    from app.runtime import factory
     from app.runtime.clock import RealTimeClock
 
+    spin_s, rt_priority = settings.loop_spin_s, settings.loop_rt_priority
+    process = settings.loop_isolation == "process"
     if settings.plant == "hardware":
         if settings.rig_config is None:
             raise ValueError("rig_config: a hardware rig needs its configuration file")
-        from app.runtime.factory import build_hardware_runtime
-
-        return build_hardware_runtime(
-            settings.rig_config, clock=RealTimeClock(spin_s=settings.loop_spin_s)
+        if process:
+            return factory.spawn_hardware_runtime(
+                settings.rig_config, spin_s=spin_s, rt_priority=rt_priority
+            )
+        return factory.build_hardware_runtime(
+            settings.rig_config, clock=RealTimeClock(spin_s=spin_s), rt_priority=rt_priority
         )
-    from app.runtime.factory import build_sim_runtime, default_scenario
-
-    scenario = default_scenario()
+    scenario = factory.default_scenario()
     table = cached_gap_table(scenario.vsystem, settings.data_dir / "cache")
-    return build_sim_runtime(
-        scenario=scenario,
-        loop_hz=settings.loop_hz,
-        seed=settings.sim_seed,
-        gap_table=table,
-        clock=RealTimeClock(spin_s=settings.loop_spin_s),
-    )
+    common: dict[str, Any] = {
+        "scenario": scenario,
+        "loop_hz": settings.loop_hz,
+        "seed": settings.sim_seed,
+        "gap_table": table,
+        "rt_priority": rt_priority,
+    }
+    if process:
+        return factory.spawn_sim_runtime(spin_s=spin_s, **common)
+    return factory.build_sim_runtime(clock=RealTimeClock(spin_s=spin_s), **common)
 
 
 def cached_gap_table(vsystem: Any, cache_dir: Path) -> Any:

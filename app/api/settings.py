@@ -91,6 +91,20 @@ class Settings(BaseSettings):
         description="Busy-wait this long before each tick for wake-up precision (CPU for "
         "jitter; 0 = plain asyncio sleeps).",
     )
+    loop_isolation: Literal["process", "thread"] = Field(
+        default="process",
+        description="The control loop in a process of its own (its own GIL and heap: nothing "
+        "the web side runs delays a tick) or in a thread of the web process "
+        "(docs/runtime.md, 'Isolation').",
+    )
+    loop_rt_priority: int = Field(
+        default=0,
+        ge=0,
+        le=99,
+        description="SCHED_FIFO priority of the loop (with loop_isolation=process: its whole "
+        "process); 0 = the default scheduler. Needs CAP_SYS_NICE (docker: --cap-add "
+        "SYS_NICE); refused, it warns and keeps the default scheduler.",
+    )
     ws_rate_hz: float = Field(
         default=25.0,
         gt=0.0,
