@@ -55,6 +55,7 @@ LABEL permissions='{\
     "Binds": ["/usr/blueos/extensions/tetherctl:/data"],\
     "Devices": [{"PathOnHost": "/dev/ttyUSB0", "PathInContainer": "/dev/ttyUSB0", "CgroupPermissions": "rwm"}],\
     "PortBindings": {"8000/tcp": [{"HostPort": ""}], "8080/tcp": [{"HostPort": ""}]},\
-    "NetworkMode": "host"\
+    "NetworkMode": "host",\
+    "CapAdd": ["SYS_NICE"]\
   }\
 }'

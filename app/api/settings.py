@@ -98,12 +98,14 @@ class Settings(BaseSettings):
         "(docs/runtime.md, 'Isolation').",
     )
     loop_rt_priority: int = Field(
-        default=0,
+        default=10,
         ge=0,
         le=99,
         description="SCHED_FIFO priority of the loop (with loop_isolation=process: its whole "
-        "process); 0 = the default scheduler. Needs CAP_SYS_NICE (docker: --cap-add "
-        "SYS_NICE); refused, it warns and keeps the default scheduler.",
+        "process, whose work the tick rate bounds); 0 = the default scheduler. Needs root or "
+        "CAP_SYS_NICE (docker: --cap-add SYS_NICE); refused, it warns and keeps the default "
+        "scheduler. Without it a loaded machine delays ticks by 100 ms and more "
+        "(docs/runtime.md, 'Isolation').",
     )
     ws_rate_hz: float = Field(
         default=25.0,
