@@ -10,12 +10,16 @@ its deadline. PASS/FAIL per scenario; exit code 1 on any miss.
 
 The console is the real one (``app.api.main.create_app``: simulated plant, recorder, 3D view,
 one uvicorn worker) in a server subprocess this script starts (``--serve``); the attackers run in
-other processes, as they would on the network. Inside the server a probe sees every tick: the
-runtime's real-time clock is wrapped (``ProbeClock``, through ``create_app``'s runtime factory) to
-note each tick's deadline and wake-up (*jitter* = wake-up lateness, the loop's own "period
-jitter"), and an observer notes when the tick is done (*late* = done - deadline, compute
-included). *kept* = ticks run / deadlines in the window. The slow audit disk is an
-``AuditLog`` subclass put into the console by a benchmark-only route.
+other processes, as they would on the network. The loop runs in its own process or thread
+(``--isolation``, the console's ``loop_isolation``), under ``SCHED_FIFO`` N with
+``--rt-priority N`` (0: the default scheduler); the defaults are the console's (process, 10).
+Inside the server an observer sees every tick and takes the tick's own figures from its
+snapshot (``LoopStats.tick_lateness_ms``: *jitter* = the tick's start after its deadline;
+*late* = jitter + the tick's compute); on older runtimes without them, a wrapped clock
+(``ProbeClock``) gives the same figures. *kept* = ticks run / deadlines in the window. The slow
+audit disk is an ``AuditLog`` subclass put into the console by a benchmark-only route. The
+server's GC pauses are recorded (a collection holds the GIL); ``--sample-stalls`` notes where
+the server's threads are when a 5 ms sampler gets the GIL back 30 ms late.
 
 ``--body-limit BYTES`` wraps the app in a stand-in for the request-size limit the web side adds
 (413 for a declared Content-Length above the limit, before anything is read): the figures with
@@ -27,7 +31,8 @@ loop in a thread or in a process of its own, next to a main thread that holds th
 (``json.loads`` of a large document), runs Python bytecode, or blocks in a 500 ms write.
 
     .venv/bin/python benchmarks/loop_under_attack.py [--seconds 10] [--json] [--no-viewer]
-        [--scenarios idle a5 a50 b c] [--body-limit 65536] [--switch-interval 0.005]
+        [--isolation process|thread] [--rt-priority 10] [--scenarios idle a5 a50 b c]
+        [--body-limit 65536] [--switch-interval 0.005] [--sample-stalls]
     .venv/bin/python benchmarks/loop_under_attack.py --probe [--seconds 5] [--json]
 """
 
@@ -427,8 +432,7 @@ class Server:
             cmd += ["--body-limit", str(args.body_limit)]
         if args.switch_interval is not None:
             cmd += ["--switch-interval", str(args.switch_interval)]
-        if args.rt_priority:
-            cmd += ["--rt-priority", str(args.rt_priority)]
+        cmd += ["--rt-priority", str(args.rt_priority)]
         if args.sample_stalls:
             cmd.append("--sample-stalls")
         cmd += ["--isolation", args.isolation]
@@ -791,9 +795,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--rt-priority",
         type=int,
-        default=0,
+        default=10,
         metavar="N",
-        help="SCHED_FIFO N for the loop (its thread, or the whole process for an inline loop)",
+        help="SCHED_FIFO N for the loop (its process, its thread, or the whole server for an "
+        "inline loop); 0: the default scheduler",
     )
     ap.add_argument(
         "--sample-stalls",
@@ -803,7 +808,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--isolation",
         choices=("thread", "process"),
-        default="thread",
+        default="process",
         help="the loop in its own thread (the console's default) or its own process",
     )
     ap.add_argument("--settle", type=float, default=3.0, help="seconds after start-up")

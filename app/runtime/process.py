@@ -287,6 +287,7 @@ class ProcessRuntime:
         self._config: ControllerConfig = meta["config"]
         self._has_sim: bool = meta["sim"]
         self._pub = Publisher()
+        self._observers = self._pub.observers  # as Runtime's (benchmarks remove from it)
         self._pending: dict[int, asyncio.Future[Any]] = {}
         self._pending_lock = threading.Lock()
         self._send_lock = threading.Lock()
