@@ -27,7 +27,9 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_exit_leaves_the_feeder_in_hold(settings_factory: Callable[..., Settings]) -> None:
-    app = create_app(settings_factory())
+    """The loop in a thread, so that the plant it leaves can be inspected here (the process
+    variant: test_exit_stops_the_loop_process_cleanly)."""
+    app = create_app(settings_factory(loop_isolation="thread"))
     with TestClient(app) as client:
         start = state(client)["length_m"]
         r = client.put(
@@ -40,6 +42,23 @@ def test_exit_leaves_the_feeder_in_hold(settings_factory: Callable[..., Settings
     assert runtime.running is False
     assert plant.feeder.command == FeederCommand.hold()
     assert app.state.console is None
+
+
+def test_exit_stops_the_loop_process_cleanly(settings_factory: Callable[..., Settings]) -> None:
+    """The console's default: on exit the loop's process ran Runtime.stop() (feeder to hold,
+    drivers closed), confirmed it and ended with exit code 0 (not SIGTERM, not killed)."""
+    app = create_app(settings_factory())
+    with TestClient(app) as client:
+        start = state(client)["length_m"]
+        r = client.put(
+            "/api/v1/mode", json={"mode": "length", "target_length_m": start - 2.0}, headers=OP
+        )
+        assert r.status_code == 200
+        wait_for(lambda: state(client)["feeder_speed_m_s"] < -0.05)  # hauling in
+        runtime = app.state.console.runtime.inner  # under the recorder
+        assert runtime.pid != os.getpid()
+    assert runtime.running is False
+    assert runtime._proc.exitcode == 0
 
 
 def test_demo_prints_login_urls_serves_health_and_stops_on_ctrl_c(tmp_path: Path) -> None:
