@@ -1,15 +1,19 @@
 """`build_sim_runtime()`: the simulated plant wired to the core and the runtime in one call.
 
-PlantScenario -> Plant (seeded) -> SimRig; GapSpeedTable (the steady-state model of Section 2.3,
-tabulated once per V-system design and cached); FlexChain with the default calibration
-(Section 4.1); FeederController (Figure 14); Runtime. Used by ``tetherctl demo``, the evaluation
-and the tests.
+PlantScenario -> Plant (seeded) -> SimRig and its SimControls; GapSpeedTable (the steady-state
+model of Section 2.3, tabulated once per V-system design and cached); FlexChain with the default
+calibration (Section 4.1); FeederController (Figure 14); Runtime. Used by ``tetherctl demo``, the
+evaluation and the tests. On a real-time clock the plant's numba kernels are compiled (or loaded
+from numba's cache) before the Runtime exists (:func:`warm_up_plant`), so the first ticks are
+not late.
 """
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import functools
+import logging
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -18,7 +22,9 @@ from typing import Any
 import numpy as np
 
 from app.runtime.clock import Clock, LockstepClock, RealTimeClock
+from app.runtime.process import ProcessRuntime
 from app.runtime.runtime import Runtime
+from app.runtime.sim import SimControls
 from controller.commands import Mode
 from controller.config import ControllerConfig
 from controller.params import VSystemParams
@@ -31,6 +37,8 @@ from hardware.sim import scenario as scenarios
 from hardware.sim.plant import Plant
 from hardware.sim.rig import SimRig
 from hardware.sim.scenario import PlantScenario
+
+log = logging.getLogger(__name__)
 
 
 @functools.lru_cache(maxsize=8)
@@ -67,6 +75,18 @@ def controller_config_for(
     )
 
 
+def warm_up_plant(plant: Plant, steps: int = 3, dt_s: float = 0.04) -> float:
+    """Step a throwaway copy of ``plant`` so that numba compiles (or loads from its cache) the
+    kernels the plant calls, before any clock starts; the plant itself is untouched. Returns
+    the seconds it took (a cold numba cache: tens of seconds; a warm one: tens of ms)."""
+    t0 = time.perf_counter()
+    scratch = copy.deepcopy(plant)
+    for _ in range(steps):
+        scratch.advance_to(scratch.t_s + dt_s)
+        scratch.snapshot()
+    return time.perf_counter() - t0
+
+
 def build_sim_runtime(
     *,
     scenario: PlantScenario | None = None,
@@ -80,18 +100,20 @@ def build_sim_runtime(
     flex: FlexChainConfig | None = None,
     plant_snapshots: bool = True,
     stats_window: int = 2048,
+    rt_priority: int = 0,
 ) -> Runtime:
     """A Runtime over the simulated plant.
 
     ``clock`` wins over ``lockstep`` (True: :class:`LockstepClock`, False: real time). The
     controller's configuration is matched to the scenario (:func:`controller_config_for`).
+    On a real-time clock the plant's kernels are compiled first (:func:`warm_up_plant`).
     """
     s = scenario if scenario is not None else default_scenario()
     plant = Plant(s, np.random.default_rng(seed))
-    rig: Rig = SimRig(plant)
+    rig = SimRig(plant)
     table = gap_table if gap_table is not None else gap_table_for(s.vsystem)
     if flex is None:  # the chain matched to the plant's sensor model (default calibration)
-        sensor = getattr(plant, "flex", None)
+        sensor = plant.flex
         flex = sensor.params.chain_config() if sensor is not None else FlexChainConfig()
     chain = FlexChain(flex)
     controller = FeederController(
@@ -99,9 +121,62 @@ def build_sim_runtime(
     )
     if clock is None:
         clock = LockstepClock() if lockstep else RealTimeClock()
+    if not clock.lockstep:
+        took_s = warm_up_plant(plant, dt_s=1.0 / loop_hz)
+        log.info("plant kernels ready in %.2f s (numba compile or cache load)", took_s)
     return Runtime(
-        rig, controller, loop_hz, clock, plant_snapshots=plant_snapshots, stats_window=stats_window
+        rig,
+        controller,
+        loop_hz,
+        clock,
+        sim=SimControls(rig, plant_view=plant.snapshot),
+        plant_snapshots=plant_snapshots,
+        stats_window=stats_window,
+        rt_priority=rt_priority,
     )
+
+
+@dataclasses.dataclass(frozen=True)
+class SimRecipe:
+    """:func:`build_sim_runtime`'s arguments on a real-time clock (``spin_s``), picklable: the
+    runtime process builds the runtime from it (:func:`spawn_sim_runtime`)."""
+
+    scenario: PlantScenario | None = None
+    seed: int = 0
+    loop_hz: float = 25.0
+    spin_s: float = 0.0
+    config: ControllerConfig | None = None
+    initial_mode: Mode = Mode.HOLD
+    gap_table: GapSpeedTable | None = None
+    flex: FlexChainConfig | None = None
+    plant_snapshots: bool = True
+    stats_window: int = 2048
+    rt_priority: int = 0
+
+    def clock(self) -> Clock:
+        return RealTimeClock(spin_s=self.spin_s)
+
+    def __call__(self) -> Runtime:
+        return build_sim_runtime(
+            scenario=self.scenario,
+            seed=self.seed,
+            loop_hz=self.loop_hz,
+            clock=self.clock(),
+            config=self.config,
+            initial_mode=self.initial_mode,
+            gap_table=self.gap_table,
+            flex=self.flex,
+            plant_snapshots=self.plant_snapshots,
+            stats_window=self.stats_window,
+            rt_priority=self.rt_priority,
+        )
+
+
+def spawn_sim_runtime(**recipe: Any) -> ProcessRuntime:
+    """The simulated plant's runtime in a process of its own (docs/runtime.md, "Isolation"):
+    the keyword arguments of :class:`SimRecipe`. Returns once the plant is built and its kernels
+    compiled; ``start()`` starts the clock."""
+    return ProcessRuntime(SimRecipe(**recipe))
 
 
 def flex_chain_config_for(rig: HardwareConfig) -> FlexChainConfig:
@@ -158,11 +233,49 @@ def build_hardware_parts(
 
 
 def build_hardware_runtime(
-    rig_config: str | Path, *, loop_hz: float | None = None, clock: Clock | None = None
+    rig_config: str | Path,
+    *,
+    loop_hz: float | None = None,
+    clock: Clock | None = None,
+    rt_priority: int = 0,
 ) -> Runtime:
     """A Runtime over the real drivers described by a rig TOML file (serial feeder board,
     ArduSub over MAVLink, flex sensor via the ROV or its own serial port), on the real-time
-    clock. pyserial and pymavlink are imported only when the rig opens."""
+    clock. pyserial and pymavlink are imported only when the rig opens. ``rt_priority`` > 0:
+    the loop thread under SCHED_FIFO (see :class:`Runtime`)."""
     rig, controller, config_hz = build_hardware_parts(rig_config)
     hz = loop_hz if loop_hz is not None else config_hz
-    return Runtime(rig, controller, hz, clock if clock is not None else RealTimeClock())
+    clock = clock if clock is not None else RealTimeClock()
+    return Runtime(rig, controller, hz, clock, rt_priority=rt_priority)
+
+
+@dataclasses.dataclass(frozen=True)
+class HardwareRecipe:
+    """:func:`build_hardware_runtime`'s arguments, picklable (:func:`spawn_hardware_runtime`)."""
+
+    rig_config: str
+    loop_hz: float | None = None
+    spin_s: float = 0.0
+    rt_priority: int = 0
+
+    def __call__(self) -> Runtime:
+        return build_hardware_runtime(
+            self.rig_config,
+            loop_hz=self.loop_hz,
+            clock=RealTimeClock(spin_s=self.spin_s),
+            rt_priority=self.rt_priority,
+        )
+
+
+def spawn_hardware_runtime(
+    rig_config: str | Path,
+    *,
+    loop_hz: float | None = None,
+    spin_s: float = 0.0,
+    rt_priority: int = 0,
+) -> ProcessRuntime:
+    """A hardware rig's runtime in a process of its own: the drivers are opened there (the
+    serial port and the MAVLink socket belong to that process)."""
+    return ProcessRuntime(
+        HardwareRecipe(str(rig_config), loop_hz=loop_hz, spin_s=spin_s, rt_priority=rt_priority)
+    )
