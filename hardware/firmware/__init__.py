@@ -1,0 +1,1 @@
+"""The feeder board firmware and its hardware-in-the-loop harness."""
