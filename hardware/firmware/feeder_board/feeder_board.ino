@@ -72,11 +72,18 @@ uint16_t crc16(const char *data, size_t len) {
 }
 
 // ---- encoder (x4 quadrature) ----------------------------------------------------------------------
+// Both channels changing between two interrupts is an illegal transition: an edge was lost
+// (noise, a broken channel, edges faster than the interrupt), so the count is no longer true.
+// It latches the ENCODER fault bit until the next valid CFG (the host sends one on every
+// (re)connection): the host must not trust a length from this count.
+volatile bool encoderFault = false;
+
 void onEncoder() {
   static uint8_t prev = 0;
   uint8_t now = (digitalRead(PIN_ENC_A) << 1) | digitalRead(PIN_ENC_B);
   static const int8_t table[16] = {0, 1, -1, 0, -1, 0, 0, 1, 1, 0, 0, -1, 0, -1, 1, 0};
   encoderTicks += table[(prev << 2) | now];
+  if ((prev ^ now) == 3) encoderFault = true;
   prev = now;
 }
 
@@ -181,6 +188,7 @@ void handleLine(char *text, uint8_t len) {
       return;
     }
     ticksPerRev = tpr;
+    encoderFault = false;  // a new connection judges the count afresh
     watchdogMs = (unsigned int)wd;
     rateHz = (unsigned int)hz;
     char out[64];
@@ -224,6 +232,7 @@ void pollSerial() {
 uint8_t readFaults(long currentMa, long supplyMv) {
   uint8_t faults = 0;
   if (watchdogTripped) faults |= FAULT_WATCHDOG;
+  if (encoderFault) faults |= FAULT_ENCODER;
   if (labs(currentMa) > OVERCURRENT_MA) faults |= FAULT_OVERCURRENT;
   if (supplyMv < UNDERVOLTAGE_MV) faults |= FAULT_UNDERVOLTAGE;
   if (digitalRead(PIN_ESTOP) == HIGH) faults |= FAULT_ESTOP;

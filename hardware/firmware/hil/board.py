@@ -156,12 +156,19 @@ class HilBoard:
         self.states_seen = 0
         self.max_lag_us = 0
         self.brake_rises: list[int] = []  # every BRAKE rising edge, MCU µs
+        self.history: list[PinState] | None = None  # set to [] to record every state line
+        self.pwm_events: list[tuple[int, int]] = []  # (MCU µs, new OCR1A) as the firmware wrote
         self._reader = threading.Thread(target=self._read, name="feeder-hil-reader", daemon=True)
         self._reader.start()
 
     def _read(self) -> None:
         assert self._proc.stdout is not None
         for line in self._proc.stdout:
+            if line.startswith("P "):
+                _, t_us, value = line.split()
+                with self._lock:
+                    self.pwm_events.append((int(t_us), int(value)))
+                continue
             if not line.startswith("S "):
                 continue
             st = PinState.parse(line)
@@ -173,6 +180,8 @@ class HilBoard:
                 rise = st.brake_rise_us
                 if rise >= 0 and (prev is None or rise != prev.brake_rise_us):
                     self.brake_rises.append(rise)
+                if self.history is not None:
+                    self.history.append(st)
                 self._state_changed.notify_all()
             if self._on_state is not None:
                 self._on_state(st)

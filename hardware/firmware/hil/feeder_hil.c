@@ -25,6 +25,7 @@
 //   CRC-valid $TCCMD lines delivered to the UART, last_cmd_us: when the last one's final byte
 //   arrived; brake_rise_us/fall_us: last edges of the BRAKE pin; lag_us: how far the simulation
 //   is behind the wall clock (it never runs ahead).
+//   and an event line "P t_us value" whenever the firmware writes a new OCR1A (PWM duty) value.
 //
 // SERIAL_ADDR (data-space address of the core's `Serial` object, from avr-nm) enables the RX ring
 // monitor; its layout is checked against the UART registers it must point at.
@@ -50,6 +51,7 @@
 #include "sim_avr.h"
 #include "sim_cycle_timers.h"
 #include "sim_elf.h"
+#include "sim_io.h"
 #include "sim_irq.h"
 #include "sim_time.h"
 
@@ -151,6 +153,19 @@ static void uart_out(struct avr_irq_t *irq, uint32_t value, void *param) {
   (void)param;
   uint8_t c = (uint8_t)value;
   if (write(pty_master, &c, 1) < 0) { /* nobody reading: the byte is lost, as on a real line */ }
+}
+
+// every new OCR1A value the firmware writes (a write watcher next to the timer's own, which
+// simavr multiplexes): one event line, so a test can count the commands the firmware acted on
+static int ocr1a_last = -1;
+
+static void ocr1a_written(struct avr_t *a, avr_io_addr_t addr, uint8_t v, void *param) {
+  (void)a;
+  (void)addr;
+  (void)param;
+  if (v == ocr1a_last) return;
+  ocr1a_last = v;
+  printf("P %lld %u\n", (long long)(avr->cycle / (F_CPU_HZ / 1000000UL)), v);
 }
 
 static void brake_pin(struct avr_irq_t *irq, uint32_t value, void *param) {
@@ -284,7 +299,9 @@ int main(int argc, char **argv) {
     return 2;
   }
   int saved_stdout = dup(1);  // simavr's loader talks on stdout: keep stdout for the protocol
-  dup2(2, 1);
+  int devnull = open("/dev/null", O_WRONLY);
+  dup2(devnull, 1);
+  close(devnull);
   elf_firmware_t fw;
   memset(&fw, 0, sizeof(fw));
   if (elf_read_firmware(argv[1], &fw) != 0) {
@@ -330,6 +347,7 @@ int main(int argc, char **argv) {
   adc0 = avr_io_getirq(avr, AVR_IOCTL_ADC_GETIRQ, ADC_IRQ_ADC0);
   adc1 = avr_io_getirq(avr, AVR_IOCTL_ADC_GETIRQ, ADC_IRQ_ADC1);
   avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('B'), 2), brake_pin, NULL);
+  avr_register_io_write(avr, R_OCR1AL, ocr1a_written, NULL);
   // INT0/INT1 power up in "low level" mode, for which simavr polls the pin every cycle while it
   // is low (until it goes high): with the encoder parked at 00 that would cost 5x the run time.
   // The firmware uses CHANGE (attachInterrupt), never level mode: turn that emulation off.
