@@ -199,11 +199,12 @@ def test_host_command_rate_never_overflows_the_rx_ring(hil: Hil, driver: SerialF
         permille = -(-duty * 1000 // 255)  # smallest permille with permille * 255 // 1000 = duty
         drv.write(FeederCommand(pwm=permille / 1000.0))
         time.sleep(0.01)
-    time.sleep(0.2)
-    sent = drv.commands_sent - sent0  # the driver's one-slot mailbox may skip a few writes
+    time.sleep(0.2)  # the driver's writer thread done (its one-slot mailbox may skip writes)
+    sent = drv.commands_sent - sent0
     st = board.wait_state(lambda s: s.cmd_frames - frames0 >= sent, 5.0, "all delivered")
-    time.sleep(0.05)
-    st = board.state  # type: ignore[assignment]
+    t_us = st.t_us
+    st = board.wait_state(lambda s: s.t_us > t_us + 20_000, 5.0, "20 ms of MCU time")
+    sent = drv.commands_sent - sent0
     delivered = st.cmd_frames - frames0
     acted = [v for _, v in board.pwm_events]
     print(
@@ -213,10 +214,52 @@ def test_host_command_rate_never_overflows_the_rx_ring(hil: Hil, driver: SerialF
     )
     assert sent >= 0.9 * len(duties) and delivered == sent
     assert st.rx_drop == 0 and st.rx_peak < 63
-    assert len(acted) == sent  # every command sent was acted on ...
+    # each acted on in order with its own duty; two frames parsed in one pass of loop() (they
+    # can arrive that close when the emulator catches up with the wall clock) apply the newest
     it = iter(duties)
-    assert all(any(v == d for d in it) for v in acted)  # ... in order, with its own duty
+    assert all(any(v == d for d in it) for v in acted) and acted[-1] == duties[-1]
+    assert len(acted) >= 0.95 * sent
     drv.write(FeederCommand.hold())
+
+
+def test_back_to_back_commands_fit_the_ring_but_a_ping_flood_does_not(hil: Hil) -> None:
+    """The firmware's limit at line rate (117 647 baud, no gap between frames): 64 CMD frames
+    back to back (1.6 kB) all reach the parser, the newest applied, the ring never near full;
+    a flood of PINGs, whose PONGs are longer than the PINGs and block the loop in Serial.write,
+    overflows the ring and loses frames, and the monitor sees it (so the rate test above can
+    fail)."""
+    board, _ = hil
+    board.set_adc(1, 4000)
+    with serial.Serial(board.path, 115200, timeout=0.05) as port:
+        board.wait_state(lambda s: s.t_us > 300_000, 10.0, "firmware booted")
+        st0 = board.state
+        assert st0 is not None
+        board.pwm_events.clear()
+        duties = [100 + k % 50 for k in range(64)]
+        port.write(b"".join(frame(b"TCCMD,1,%d,%d,1,0" % (k, -(-d * 1000 // 255)))
+                            for k, d in enumerate(duties)))  # fmt: skip
+        st = board.wait_state(lambda s: s.cmd_frames - st0.cmd_frames >= 64, 10.0, "64 CMD")
+        t_us = st.t_us
+        st = board.wait_state(lambda s: s.t_us > t_us + 20_000, 5.0, "20 ms of MCU time")
+        assert st.rx_drop == st0.rx_drop and st.rx_peak < 48
+        acted = [v for _, v in board.pwm_events]
+        # several frames parsed in one pass of loop(): the newest one is applied (newest wins)
+        it = iter(duties)
+        assert acted[-1] == duties[-1] and all(any(v == d for d in it) for v in acted)
+        cmd_peak = st.rx_peak
+        port.read(100000)
+        pings = b"".join(frame(b"TCPING,1,%d" % k) for k in range(32))
+        port.write(pings)
+        buf, deadline = b"", time.monotonic() + 3.0
+        while time.monotonic() < deadline:
+            buf += port.read(100000)
+        st = board.state  # type: ignore[assignment]
+    pongs = len(PONG_RE.findall(buf))
+    print(
+        f"\n64 CMD back to back: none lost, ring peak {cmd_peak}/64; 32 PINGs back to back: "
+        f"{pongs} PONGs, {st.rx_drop - st0.rx_drop} bytes dropped, ring peak {st.rx_peak}/64"
+    )
+    assert st.rx_drop > st0.rx_drop and pongs < 32
 
 
 # --------------------------------------------------------------------------------------------

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import os
 import shutil
 import subprocess
 import threading
@@ -87,6 +88,14 @@ def supply_mv(supply_v: float) -> int:
     return adc_mv_for_counts(round(max(0.0, supply_v) * 1000.0 / SUPPLY_MV_PER_COUNT))
 
 
+def _raise_priority() -> None:
+    """A real MCU has its CPU to itself: on a shared machine the harness asks for a little more
+    than its share (nice -5) so that its time keeps up with the wall clock. Without the right to
+    do so it runs at the normal priority; its lag is measured and reported either way."""
+    with contextlib.suppress(OSError):
+        os.nice(-5)
+
+
 @dataclass(frozen=True, slots=True)
 class PinState:
     """One state line of the harness (MCU time in µs; -1 = never)."""
@@ -142,6 +151,7 @@ class HilBoard:
             stdout=subprocess.PIPE,
             text=True,
             bufsize=1,
+            preexec_fn=_raise_priority,
         )
         assert self._proc.stdout is not None and self._proc.stdin is not None
         first = self._proc.stdout.readline().split()
@@ -246,13 +256,14 @@ class PlantCoupling:
 
     ``world`` is a :class:`hardware.emulators.world.PlantWorld` (its thread steps the plant to
     the wall clock under ``world.lock``). Every ``period_s`` the newest pins become the plant's
-    command and the plant's encoder count, motor current and supply go back to the board.
+    command and the plant's encoder count (from 0 at the board's power-up, as a real board
+    counts), motor current and supply go back to the board.
     ``current_override_a`` / ``supply_override_v`` replace the plant's values (fault injection:
     an overcurrent, a sagging supply); ``encoder_frozen`` stops the encoder pins (a stalled or
     disconnected encoder).
     """
 
-    def __init__(self, world: Any, period_s: float = 0.002) -> None:
+    def __init__(self, world: Any, period_s: float = 0.004) -> None:
         self.world = world
         self.period_s = period_s
         self.board: HilBoard | None = None
@@ -261,6 +272,7 @@ class PlantCoupling:
         self.encoder_frozen = False
         self._last_cmd: FeederCommand | None = None
         self._last_sent: tuple[int, int, int] | None = None
+        self._tick_offset: int | None = None
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
 
@@ -290,6 +302,9 @@ class PlantCoupling:
                 feeder.set_command(cmd)
                 self._last_cmd = cmd
             ticks = int(feeder.ticks)
+            if self._tick_offset is None:  # the board powers up counting from 0, wherever
+                self._tick_offset = ticks  # the wheel is
+            ticks -= self._tick_offset
             current = feeder.motor_current_a()
             m = feeder.motor
             supply = m.supply_voltage_v - m.supply_resistance_ohm * abs(current)

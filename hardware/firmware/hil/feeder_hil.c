@@ -15,13 +15,14 @@
 //                      update; "enc" with a jump > 1 step at once is what a lost edge looks like
 //     glitch           one illegal quadrature transition (both channels flip at once)
 //     quit
-// * State on stdout every 2 ms of MCU time, one line:
+// * State on stdout every 4 ms of MCU time, one line:
 //     S t_us duty dir brake enable pwm_mode enc rx_bytes rx_peak rx_drop cmd_frames last_cmd_us
 //       brake_rise_us brake_fall_us lag_us
 //   t_us: the MCU's clock (cycles / 16 MHz); duty 0..255 on pin 9 from Timer1 (OCR1A when
 //   COM1A1 drives it, else the pin level); dir/brake/enable: pins 8/10/11 (PORTB);
 //   rx_peak: highest fill of the firmware's 64-byte Serial RX ring seen when a byte arrived,
-//   rx_drop: bytes that arrived with the ring full (HardwareSerial drops them); cmd_frames:
+//   rx_drop: bytes lost: arrived with the ring full (HardwareSerial drops them) or with UDR0's
+//   2-byte FIFO still unread (a data overrun); cmd_frames:
 //   CRC-valid $TCCMD lines delivered to the UART, last_cmd_us: when the last one's final byte
 //   arrived; brake_rise_us/fall_us: last edges of the BRAKE pin; lag_us: how far the simulation
 //   is behind the wall clock (it never runs ahead).
@@ -119,6 +120,11 @@ static void watch_byte(uint8_t c) {
   else in_frame = 0;
 }
 
+// simavr 1.6 times every UART byte as 11 bits (it always counts a parity bit); 8N1 is 10. Its
+// receive FIFO then falls behind a line that sends at the true rate and, 64 bytes later,
+// drops bytes no real UART would. The harness sets the UART's byte time to the true one.
+static avr_uart_t *uart0;
+
 static avr_cycle_count_t byte_cycles(void) {
   unsigned ubrr = (unsigned)avr->data[R_UBRR0L] | ((unsigned)(avr->data[R_UBRR0H] & 0x0F) << 8);
   unsigned div = (avr->data[R_UCSR0A] & 0x02) ? 8 : 16;  // U2X0
@@ -134,18 +140,25 @@ static unsigned ring_fill(void) {
 static avr_cycle_count_t rx_pump(avr_t *a, avr_cycle_count_t when, void *param) {
   (void)a;
   (void)param;
+  avr_cycle_count_t bc = byte_cycles();
+  if (uart0->cycles_per_byte != bc) uart0->cycles_per_byte = bc;
   if (rxq_len > 0) {
     uint8_t c = rxq[rxq_head];
     rxq_head = (rxq_head + 1) % sizeof(rxq);
     rxq_len--;
     unsigned fill = ring_fill();
     if (fill > rx_peak) rx_peak = fill;
-    if (fill >= RX_RING - 1) rx_drop++;  // the ISR will find the ring full and drop this byte
     rx_bytes++;
-    avr_raise_irq(uart_in, c);
     watch_byte(c);
+    unsigned pending = (unsigned)(uart0->input.write - uart0->input.read) % uart_fifo_fifo_size;
+    if (pending >= 2) {
+      rx_drop++;  // UDR's 2-byte FIFO still full: a data overrun, the byte is lost (DOR0)
+    } else {
+      if (fill >= RX_RING - 1) rx_drop++;  // the ISR will find the ring full and drop it
+      avr_raise_irq(uart_in, c);
+    }
   }
-  return when + byte_cycles();
+  return when + bc;
 }
 
 static void uart_out(struct avr_irq_t *irq, uint32_t value, void *param) {
@@ -214,7 +227,8 @@ static void encoder_update(int64_t target) {
   enc_last_update = avr->cycle;
   if (since > F_CPU_HZ / 10) since = F_CPU_HZ / 100;  // first update or a pause: 10 ms
   avr_cycle_count_t step = d > 0 ? since / (avr_cycle_count_t)d : 2000;
-  if (step < 320) step = 320;  // at most 50 000 edges/s (well above the feeder's top speed)
+  if (step < 800) step = 800;  // at most 20 000 edges/s: twice the feeder's top speed (1.2 m/s
+                               // on R = 0.04 m with 2048 ticks/rev: 9 800 edges/s)
   if (step > 16000) step = 16000;
   enc_step_cycles = step;
   enc_target = target;
@@ -327,6 +341,13 @@ int main(int argc, char **argv) {
   flags &= ~(uint32_t)(AVR_UART_FLAG_STDIO | AVR_UART_FLAG_POLL_SLEEP);
   avr_ioctl(avr, AVR_IOCTL_UART_SET_FLAGS('0'), &flags);
   uart_in = avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_INPUT);
+  for (avr_io_t *io = avr->io_port; io != NULL; io = io->next) {
+    if (strcmp(io->kind, "uart") == 0 && ((avr_uart_t *)io)->name == '0') uart0 = (avr_uart_t *)io;
+  }
+  if (uart0 == NULL) {
+    fprintf(stderr, "feeder_hil: no UART0 in this simavr\n");
+    return 1;
+  }
   avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUTPUT),
                           uart_out, NULL);
   int slave;
@@ -363,7 +384,7 @@ int main(int argc, char **argv) {
   printf("pty %s\n", name);
   fflush(stdout);
 
-  const avr_cycle_count_t state_every = F_CPU_HZ / 500;  // 2 ms
+  const avr_cycle_count_t state_every = F_CPU_HZ / 250;  // 4 ms
   avr_cycle_count_t next_state = 0, next_poll = 0;
   int64_t t0 = now_ns();
   for (;;) {
@@ -373,7 +394,7 @@ int main(int argc, char **argv) {
       return 3;
     }
     if (avr->cycle < next_poll) continue;
-    next_poll = avr->cycle + F_CPU_HZ / 4000;  // every 250 us of MCU time
+    next_poll = avr->cycle + F_CPU_HZ / 1000;  // every 1 ms of MCU time
     int64_t sim_ns = (int64_t)avr_cycles_to_nsec(avr, avr->cycle);
     int64_t ahead = sim_ns - (now_ns() - t0);
     if (ahead > 200000) {
