@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
 # System packages the tests need (installed only when missing). Idempotent.
 set -euo pipefail
-# Debian's chromium for the browser tests, g++ for the firmware sketch's host shim test, and the
-# AVR toolchain + Arduino core + simavr for the real firmware build and its HIL tests (issue 13).
+# Debian's chromium for the browser tests; the AVR toolchain, Arduino core and simavr for the real
+# firmware build and its HIL tests, and gcc for their simavr harness (issue 13).
 missing=""
 command -v chromium >/dev/null 2>&1 || missing="$missing chromium"
-command -v g++ >/dev/null 2>&1 || missing="$missing g++"
+command -v cc >/dev/null 2>&1 || missing="$missing gcc"
 for pkg in gcc-avr avr-libc arduino-core-avr simavr libsimavr-dev libelf-dev; do
     dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed" ||
         missing="$missing $pkg"

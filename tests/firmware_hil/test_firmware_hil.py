@@ -131,6 +131,32 @@ def test_watchdog_trips_on_the_mcu_clock_and_recovers(hil: Hil) -> None:
     assert 0.0 <= recovery_ms < 2.0
 
 
+def test_payout_and_haul_in_through_the_pins_and_the_plant(
+    hil: Hil, driver: SerialFeederBoard
+) -> None:
+    """DIR HIGH and rising ticks both mean payout (the firmware README's wiring rule): the
+    pins drive the plant's wheel, its encoder edges come back through INT0/INT1."""
+    board, _ = hil
+    drv = driver
+    wait_until(lambda: drv.config_ack is not None and drv.read() is not None, 20.0, "configured")
+    drive_until(drv, 0.4, lambda: (f := drv.read()) is not None and f.wheel_speed_rad_s > 5.0,
+                "paying out")  # fmt: skip
+    st = board.state
+    assert st is not None and st.direction == 1 and st.duty == 102 and st.enable == 1
+    fb = drv.read()
+    assert fb is not None and fb.supply_voltage_v == pytest.approx(12.0, abs=0.1)
+    before = fb.encoder_ticks
+    drive_until(drv, -0.3, lambda: (f := drv.read()) is not None and f.encoder_ticks < before - 500,
+                "hauling in")  # fmt: skip
+    st = board.state
+    assert st is not None and st.direction == 0 and st.duty == 76
+    fb = drv.read()
+    assert fb is not None and fb.wheel_speed_rad_s < -3.0 and fb.pwm_applied == -0.3
+    # enable=0: the driver off (free-wheel), brake off
+    drv.write(FeederCommand(pwm=0.0, enable=False))
+    board.wait_state(lambda b: b.enable == 0 and b.brake == 0 and b.duty == 0, 5.0, "free-wheel")
+
+
 # --------------------------------------------------------------------------------------------
 # NAK
 # --------------------------------------------------------------------------------------------
