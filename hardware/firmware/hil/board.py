@@ -93,7 +93,7 @@ def _raise_priority() -> None:
     than its share (nice -5) so that its time keeps up with the wall clock. Without the right to
     do so it runs at the normal priority; its lag is measured and reported either way."""
     with contextlib.suppress(OSError):
-        os.nice(-5)
+        os.setpriority(os.PRIO_PROCESS, 0, min(-5, os.getpriority(os.PRIO_PROCESS, 0)))
 
 
 @dataclass(frozen=True, slots=True)

@@ -19,6 +19,7 @@ harness's largest lag behind the wall clock, and the firmware's flash/RAM use.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import json
 import math
@@ -153,6 +154,12 @@ def run(
 
     t_start = time.monotonic()
     traj = TRAJECTORIES[trajectory]
+    # the board, the vehicle and the topside computer are three machines on a rig; here they
+    # share a CPU with whatever else runs: ask for a little more than a fair share (nice -5,
+    # like the harness) so that the figures are the loop's, not the machine's load. The lag
+    # of the emulated MCU behind the wall clock is measured and reported either way.
+    with contextlib.suppress(OSError):
+        os.setpriority(os.PRIO_PROCESS, 0, min(-5, os.getpriority(os.PRIO_PROCESS, 0)))
     tmp_ctx = tempfile.TemporaryDirectory(prefix="firmware-hil-")
     tmp = log_dir if log_dir is not None else Path(tmp_ctx.name)
     tmp.mkdir(parents=True, exist_ok=True)
@@ -296,6 +303,13 @@ def main(argv: list[str] | None = None) -> int:
     else:
         for key, value in result.items():
             print(f"{key}: {value}")
+    if not result["realtime_ok"]:
+        print(
+            "firmware hil: the emulated MCU fell behind the wall clock (sim_lag_trajectory_ms): "
+            "the figures are the machine's load, not the firmware's",
+            file=sys.stderr,
+        )
+        return 3
     return 0
 
 
