@@ -215,6 +215,7 @@ def run(
             "p50": round(float(np.percentile(lags, 50)), 1),
             "p99": round(float(np.percentile(lags, 99)), 1),
             "max": round(float(lags.max()), 1),
+            "share_over_20ms": round(float((lags > 20.0).mean()), 4),
         }
         # the figures stand for a real board only if the MCU kept (near) real time
         result["realtime_ok"] = bool(np.percentile(lags, 99) < 20.0)
