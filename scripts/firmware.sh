@@ -7,7 +7,7 @@
 #                                    simavr harness -> build/firmware/feeder_hil
 #   scripts/firmware.sh hil [--trajectory linear] [--json] [...]
 #                                    tetherctl serve --config against the firmware on the emulated
-#                                    board (python -m hardware.firmware.hil.run --help)
+#                                    board (python -m app.cli.firmware_hil --help)
 #
 # Needs gcc-avr avr-libc arduino-core-avr simavr libsimavr-dev libelf-dev (scripts/system-deps.sh).
 set -euo pipefail
@@ -123,7 +123,7 @@ case "$cmd" in
         PY="${PYTHON:-$ROOT/.venv/bin/python}"
         [ -x "$PY" ] || PY=python3
         cd "$ROOT"
-        exec "$PY" -m hardware.firmware.hil.run --elf "$OUT/feeder_board.elf" \
+        exec "$PY" -m app.cli.firmware_hil --elf "$OUT/feeder_board.elf" \
             --harness "$OUT/feeder_hil" "$@"
         ;;
     *)

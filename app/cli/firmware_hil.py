@@ -1,6 +1,6 @@
 """``scripts/firmware.sh hil``: the whole loop closed through the real firmware (issue 13).
 
-    python -m hardware.firmware.hil.run --trajectory linear --json
+    python -m app.cli.firmware_hil --trajectory linear --json
 
 One process here runs the simulated plant (real time), the fake ArduSub on UDP (ROV + flex
 sensor of that plant) and the simavr harness with ``feeder_board.elf``, whose motor pins drive
