@@ -150,7 +150,6 @@ def run(
     trajectory: str, elf: Path, harness: Path, seed: int = 0, log_dir: Path | None = None
 ) -> dict[str, Any]:
     from controller.trajectories import TRAJECTORIES
-    from hardware.emulators.world import build_emulators
 
     t_start = time.monotonic()
     traj = TRAJECTORIES[trajectory]
@@ -158,8 +157,21 @@ def run(
     # share a CPU with whatever else runs: ask for a little more than a fair share (nice -5,
     # like the harness) so that the figures are the loop's, not the machine's load. The lag
     # of the emulated MCU behind the wall clock is measured and reported either way.
+    priority = os.getpriority(os.PRIO_PROCESS, 0)
     with contextlib.suppress(OSError):
-        os.setpriority(os.PRIO_PROCESS, 0, min(-5, os.getpriority(os.PRIO_PROCESS, 0)))
+        os.setpriority(os.PRIO_PROCESS, 0, min(-5, priority))
+    try:
+        return _run(traj, elf, harness, seed, log_dir, t_start)
+    finally:
+        with contextlib.suppress(OSError):
+            os.setpriority(os.PRIO_PROCESS, 0, priority)  # as it was (e.g. in a test session)
+
+
+def _run(
+    traj: Any, elf: Path, harness: Path, seed: int, log_dir: Path | None, t_start: float
+) -> dict[str, Any]:
+    from hardware.emulators.world import build_emulators
+
     tmp_ctx = tempfile.TemporaryDirectory(prefix="firmware-hil-")
     tmp = log_dir if log_dir is not None else Path(tmp_ctx.name)
     tmp.mkdir(parents=True, exist_ok=True)
@@ -175,7 +187,7 @@ def run(
     emus.start()
     board, coupling = start_plant_board(world, elf, harness)
     proc: subprocess.Popen[bytes] | None = None
-    result: dict[str, Any] = {"trajectory": trajectory}
+    result: dict[str, Any] = {"trajectory": traj.name}
     try:
         rig = rig_toml(tmp, board.path, udp, world.plant.scenario)
         port = _free_port(socket.SOCK_STREAM)
