@@ -52,6 +52,7 @@ bool brakeCmd = true;
 bool watchdogTripped = true;  // power-up: held until the first valid CMD
 unsigned long lastCmdMs = 0;
 unsigned long lastReportMs = 0;
+unsigned long nextReportUs = 0;  // report schedule in µs: 1000 / rate_hz ms is rarely whole
 long lastReportTicks = 0;
 unsigned int txSeq = 0;
 
@@ -191,6 +192,7 @@ void handleLine(char *text, uint8_t len) {
     encoderFault = false;  // a new connection judges the count afresh
     watchdogMs = (unsigned int)wd;
     rateHz = (unsigned int)hz;
+    nextReportUs = micros();
     char out[64];
     snprintf(out, sizeof(out), "TCCFA,%u,%ld,%ld,%u,%u", PROTOCOL_VERSION, seq, ticksPerRev,
              watchdogMs, rateHz);
@@ -278,6 +280,7 @@ void setup() {
   attachInterrupt(digitalPinToInterrupt(PIN_ENC_B), onEncoder, CHANGE);
   Serial.begin(115200);
   lastReportMs = millis();
+  nextReportUs = micros();
 }
 
 void loop() {
@@ -293,7 +296,11 @@ void loop() {
   } else {
     applyMotor(pwmPermille, enableCmd, brakeCmd);
   }
-  if (now - lastReportMs >= 1000UL / rateHz) {
+  unsigned long nowUs = micros();
+  if ((long)(nowUs - nextReportUs) >= 0) {
+    unsigned long periodUs = 1000000UL / rateHz;
+    nextReportUs += periodUs;
+    if ((long)(nowUs - nextReportUs) >= 0) nextReportUs = nowUs + periodUs;  // fell behind: no burst
     report(now);
   }
 }

@@ -273,6 +273,8 @@ class PlantCoupling:
         self._last_cmd: FeederCommand | None = None
         self._last_sent: tuple[int, int, int] | None = None
         self._tick_offset: int | None = None
+        self._was_frozen = False
+        self._enc_sent = 0  # the count the board's pins are at (power-up: 0)
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
 
@@ -304,6 +306,13 @@ class PlantCoupling:
             ticks = int(feeder.ticks)
             if self._tick_offset is None:  # the board powers up counting from 0, wherever
                 self._tick_offset = ticks  # the wheel is
+            if self.encoder_frozen:
+                self._was_frozen = True
+            elif self._was_frozen:
+                # the edges of a stalled/disconnected encoder are lost, not stored: the count
+                # resumes from where it stopped
+                self._tick_offset = ticks - self._enc_sent
+                self._was_frozen = False
             ticks -= self._tick_offset
             current = feeder.motor_current_a()
             m = feeder.motor
@@ -314,8 +323,9 @@ class PlantCoupling:
             supply = self.supply_override_v
         sent = (ticks, current_mv(current), supply_mv(supply))
         last = self._last_sent
-        if not self.encoder_frozen and (last is None or sent[0] != last[0]):
+        if not self.encoder_frozen and sent[0] != self._enc_sent:
             board.set_encoder(sent[0])
+            self._enc_sent = sent[0]
         if last is None or sent[1] != last[1]:
             board.set_adc(0, sent[1])
         if last is None or sent[2] != last[2]:
