@@ -314,6 +314,48 @@ def test_back_to_back_commands_fit_the_ring_but_a_ping_flood_does_not(hil: Hil) 
     assert st.rx_drop > st0.rx_drop and pongs < 32
 
 
+def test_overcurrent_latches_instead_of_pulsing_a_jammed_motor(
+    hil: Hil, driver: SerialFeederBoard
+) -> None:
+    """A jammed wheel: 9 A whenever the bridge drives, none when it is braked. The firmware
+    must stop driving at the trip and stay stopped, with OVERCURRENT in every FB, until the
+    host commands a hold; not release the brake again as soon as the current has fallen."""
+    board, coupling = hil
+    drv = driver
+    plain = coupling.step
+
+    def jammed(b: HilBoard, st: PinState) -> None:
+        driving = st.duty > 0 and st.brake == 0 and st.enable == 1
+        coupling.current_override_a = 9.0 if driving else 0.0
+        plain(b, st)
+
+    coupling.step = jammed  # type: ignore[method-assign]
+    wait_until(lambda: drv.config_ack is not None and drv.read() is not None, 20.0, "configured")
+    rises = len(board.brake_rises)
+    drive_until(drv, 0.5, lambda: len(board.brake_rises) > rises, "the overcurrent trip")
+    tripped = board.state
+    assert tripped is not None
+    seen: list[FeederFault] = []
+    t_end = time.monotonic() + 1.0
+    while time.monotonic() < t_end:  # the host keeps commanding 50 %
+        drv.write(FeederCommand(pwm=0.5))
+        time.sleep(0.04)
+        seen.append(faults(drv))
+    st = board.state
+    assert st is not None
+    print(
+        f"\njammed motor, host commanding 50 % for 1 s after the trip: brake released "
+        f"{len(board.brake_rises) - rises - 1} more times; FB faults {sorted(set(map(int, seen)))}"
+    )
+    assert st.brake_fall_us == tripped.brake_fall_us  # never released again
+    assert all(FeederFault.OVERCURRENT in f for f in seen[3:])
+    # the host's hold acknowledges it; the next drive command trips again, once
+    drv.write(FeederCommand.hold())
+    wait_until(lambda: FeederFault.OVERCURRENT not in faults(drv), 3.0, "OVERCURRENT cleared")
+    rises = len(board.brake_rises)
+    drive_until(drv, 0.5, lambda: len(board.brake_rises) > rises, "tripping again")
+
+
 # --------------------------------------------------------------------------------------------
 # fault bits through the runtime (the host's reaction) and the length limit
 # --------------------------------------------------------------------------------------------

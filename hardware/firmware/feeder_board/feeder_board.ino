@@ -78,6 +78,11 @@ uint16_t crc16(const char *data, size_t len) {
 // It latches the ENCODER fault bit until the next valid CFG (the host sends one on every
 // (re)connection): the host must not trust a length from this count.
 volatile bool encoderFault = false;
+// Over-current latches: braking takes the current away at once, so an unlatched trip would
+// release the brake on the next pass of loop() and drive a jammed motor in bursts (and report
+// the bit only in the samples that happen to fall in a burst). Cleared by a CMD that holds
+// (brake=1) or switches the driver off (enable=0): the host's reaction to the fault bit.
+bool overcurrentLatched = false;
 
 void onEncoder() {
   static uint8_t prev = 0;
@@ -179,6 +184,7 @@ void handleLine(char *text, uint8_t len) {
     pwmPermille = (int)pwm;
     enableCmd = en == 1;
     brakeCmd = br == 1;
+    if (brakeCmd || !enableCmd) overcurrentLatched = false;  // the host holds: re-armed
     lastCmdMs = millis();
     watchdogTripped = false;
   } else if (strcmp(f[0], "TCCFG") == 0) {
@@ -235,7 +241,8 @@ uint8_t readFaults(long currentMa, long supplyMv) {
   uint8_t faults = 0;
   if (watchdogTripped) faults |= FAULT_WATCHDOG;
   if (encoderFault) faults |= FAULT_ENCODER;
-  if (labs(currentMa) > OVERCURRENT_MA) faults |= FAULT_OVERCURRENT;
+  if (labs(currentMa) > OVERCURRENT_MA) overcurrentLatched = true;
+  if (overcurrentLatched) faults |= FAULT_OVERCURRENT;
   if (supplyMv < UNDERVOLTAGE_MV) faults |= FAULT_UNDERVOLTAGE;
   if (digitalRead(PIN_ESTOP) == HIGH) faults |= FAULT_ESTOP;
   return faults;
