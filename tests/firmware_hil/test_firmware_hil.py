@@ -356,6 +356,35 @@ def test_overcurrent_latches_instead_of_pulsing_a_jammed_motor(
     drive_until(drv, 0.5, lambda: len(board.brake_rises) > rises, "tripping again")
 
 
+def test_releasing_the_estop_does_not_restart_the_motor(
+    hil: Hil, driver: SerialFeederBoard
+) -> None:
+    """Resetting an emergency stop must not restart the machine by itself (IEC 60204-1 9.2.5.4):
+    after the e-stop loop closes again the motor stays braked, ESTOP still reported, whatever
+    the host last commanded, until the host commands a hold."""
+    board, _ = hil
+    drv = driver
+    wait_until(lambda: drv.config_ack is not None and drv.read() is not None, 20.0, "configured")
+    drive_until(drv, 0.4, lambda: (b := board.state) is not None and b.brake == 0, "driving")
+    board.set_estop(True)
+    drive_until(drv, 0.4, lambda: FeederFault.ESTOP in faults(drv), "ESTOP")
+    assert board.wait_state(lambda s: True).brake == 1
+    board.set_estop(False)
+    st = board.wait_state(lambda s: True)
+    t_end = time.monotonic() + 0.6
+    seen: list[FeederFault] = []
+    while time.monotonic() < t_end:  # the host has not reacted: still commanding 40 %
+        drv.write(FeederCommand(pwm=0.4))
+        time.sleep(0.04)
+        seen.append(faults(drv))
+    now = board.state
+    assert now is not None and now.brake == 1 and now.brake_fall_us == st.brake_fall_us
+    assert all(FeederFault.ESTOP in f for f in seen[3:])
+    drv.write(FeederCommand.hold())  # the host acknowledges: then it may drive again
+    wait_until(lambda: FeederFault.ESTOP not in faults(drv), 3.0, "ESTOP cleared")
+    drive_until(drv, 0.4, lambda: (b := board.state) is not None and b.brake == 0, "driving again")
+
+
 # --------------------------------------------------------------------------------------------
 # fault bits through the runtime (the host's reaction) and the length limit
 # --------------------------------------------------------------------------------------------

@@ -83,6 +83,9 @@ volatile bool encoderFault = false;
 // the bit only in the samples that happen to fall in a burst). Cleared by a CMD that holds
 // (brake=1) or switches the driver off (enable=0): the host's reaction to the fault bit.
 bool overcurrentLatched = false;
+// The e-stop latches the same way: closing the e-stop loop again must not restart the motor by
+// itself (IEC 60204-1, 9.2.5.4); a holding/disabling CMD with the loop closed re-arms it.
+bool estopLatched = false;
 
 void onEncoder() {
   static uint8_t prev = 0;
@@ -184,7 +187,10 @@ void handleLine(char *text, uint8_t len) {
     pwmPermille = (int)pwm;
     enableCmd = en == 1;
     brakeCmd = br == 1;
-    if (brakeCmd || !enableCmd) overcurrentLatched = false;  // the host holds: re-armed
+    if (brakeCmd || !enableCmd) {  // the host holds: re-armed (if the cause has gone)
+      overcurrentLatched = false;
+      estopLatched = digitalRead(PIN_ESTOP) == HIGH;
+    }
     lastCmdMs = millis();
     watchdogTripped = false;
   } else if (strcmp(f[0], "TCCFG") == 0) {
@@ -244,7 +250,8 @@ uint8_t readFaults(long currentMa, long supplyMv) {
   if (labs(currentMa) > OVERCURRENT_MA) overcurrentLatched = true;
   if (overcurrentLatched) faults |= FAULT_OVERCURRENT;
   if (supplyMv < UNDERVOLTAGE_MV) faults |= FAULT_UNDERVOLTAGE;
-  if (digitalRead(PIN_ESTOP) == HIGH) faults |= FAULT_ESTOP;
+  if (digitalRead(PIN_ESTOP) == HIGH) estopLatched = true;
+  if (estopLatched) faults |= FAULT_ESTOP;
   return faults;
 }
 
