@@ -264,13 +264,15 @@ def test_host_command_rate_never_overflows_the_rx_ring(hil: Hil, driver: SerialF
         f"delivered to the UART, {len(acted)} acted on (new OCR1A); RX ring peak "
         f"{st.rx_peak}/64 bytes, {st.rx_drop} dropped; sim lag max {board.max_lag_us / 1000:.1f} ms"
     )
-    assert sent >= 0.8 * len(duties) and delivered == sent
+    # (the driver does not count a write that pyserial timed out on a loaded machine, though
+    # its bytes went out: delivered may exceed sent; it can never be less)
+    assert sent >= 0.8 * len(duties) and sent <= delivered <= len(duties)
     assert st.rx_drop == 0 and st.rx_peak < 63
     # each acted on in order with its own duty; two frames parsed in one pass of loop() (they
     # can arrive that close when the emulator catches up with the wall clock) apply the newest
     it = iter(duties)
     assert all(any(v == d for d in it) for v in acted) and acted[-1] == duties[-1]
-    assert len(acted) >= 0.8 * sent  # (95-100 % here; lower when the emulator caught up)
+    assert len(acted) >= 0.8 * delivered  # (95-100 % here; less when the emulator caught up)
     drv.write(FeederCommand.hold())
 
 
