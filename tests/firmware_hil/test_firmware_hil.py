@@ -523,16 +523,27 @@ def test_fault_bits_from_the_firmware_and_the_hosts_reaction(
             # length limit with the firmware's own encoder count
             refused = await rt.submit(Release(length_m=3.0, speed_m_s=0.3, source="test"))
             assert not refused.accepted and "above the maximum" in refused.reason
+            peak = [0.0]
+            rt.add_observer(lambda s: peak.__setitem__(0, max(peak[0], s.status.length_m)))
             answer = await rt.submit(SetMode(Mode.LENGTH, target_length_m=max_length_m))
             assert answer.accepted, answer.reason
             await until(rt, lambda s: AlarmCode.LENGTH_MAX in alarms(s), 15.0, "LENGTH_MAX")
-            await asyncio.sleep(1.0)
-            s = rt.latest()
-            assert abs(s.status.line_speed_m_s) < 0.02
-            assert s.status.length_m == pytest.approx(max_length_m, abs=0.02)
-            reactions["length limit overshoot (m)"] = s.status.length_m - max_length_m
+            s = await until(
+                rt,
+                lambda s: (
+                    abs(s.status.line_speed_m_s) < 0.02
+                    and abs(s.status.length_m - max_length_m) <= 0.02
+                ),
+                5.0,
+                "the line stopped at the maximum",
+            )
+            reactions["length limit overshoot (m)"] = peak[0] - max_length_m
+            reactions["sim lag max (ms)"] = board.max_lag_us / 1000.0
+            assert peak[0] - max_length_m < 0.1
+            # that length is the firmware's own count of the edges the wheel made
             st = board.state
-            assert st is not None and st.duty == 0
+            assert st is not None and s.feeder is not None
+            assert abs(s.feeder.encoder_ticks - st.encoder) <= 50
         finally:
             await rt.stop()
 
