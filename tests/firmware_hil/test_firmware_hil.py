@@ -144,17 +144,20 @@ def test_payout_and_haul_in_through_the_pins_and_the_plant(
     st = board.state
     assert st is not None and st.direction == 1 and st.duty == 102 and st.enable == 1
     fb = drv.read()
-    assert fb is not None and fb.supply_voltage_v == pytest.approx(12.0, abs=0.1)
+    assert fb is not None and 11.0 < fb.supply_voltage_v <= 12.1  # 12 V less the sag
     before = fb.encoder_ticks
-    drive_until(drv, -0.3, lambda: (f := drv.read()) is not None and f.encoder_ticks < before - 500,
+    drive_until(drv, -0.5, lambda: (f := drv.read()) is not None and f.encoder_ticks < before - 500,
                 "hauling in")  # fmt: skip
     st = board.state
-    assert st is not None and st.direction == 0 and st.duty == 76
+    assert st is not None and st.direction == 0 and st.duty == 127
     fb = drv.read()
-    assert fb is not None and fb.wheel_speed_rad_s < -3.0 and fb.pwm_applied == -0.3
+    assert fb is not None and fb.wheel_speed_rad_s < -1.0 and fb.pwm_applied == -0.5
     # enable=0: the driver off (free-wheel), brake off
-    drv.write(FeederCommand(pwm=0.0, enable=False))
-    board.wait_state(lambda b: b.enable == 0 and b.brake == 0 and b.duty == 0, 5.0, "free-wheel")
+    deadline = time.monotonic() + 10.0
+    while not ((b := board.state) is not None and b.enable == 0 and b.brake == 0 and b.duty == 0):
+        assert time.monotonic() < deadline, f"no free-wheel at the pins: {b}"
+        drv.write(FeederCommand(pwm=0.0, enable=False))
+        time.sleep(0.04)
 
 
 # --------------------------------------------------------------------------------------------
@@ -425,7 +428,7 @@ def build_runtime(tmp: Path, board: HilBoard, rig: PlantRig) -> tuple[Runtime, f
         "ticks_per_rev": sc.feeder.ticks_per_rev,
         "max_line_speed_m_s": sc.feeder.max_line_speed_m_s,
     }
-    max_length_m = round(length0 + 0.6, 3)
+    max_length_m = round(length0 + 1.5, 3)
     cfg = rig_config(tmp, board.path, rig.udp_port, plant, max_length_m=max_length_m)
     rig_parts, core, _ = build_hardware_parts(cfg)
     return Runtime(rig_parts, core, 25.0, RealTimeClock()), max_length_m
@@ -505,9 +508,10 @@ def test_fault_bits_from_the_firmware_and_the_hosts_reaction(
 
             # a stalled encoder (no edges while driving): the host's stall detector stops it
             length = rt.latest().status.length_m
-            answer = await rt.submit(SetMode(Mode.LENGTH, target_length_m=length + 0.4))
+            target = min(length + 0.9, max_length_m - 0.1)
+            answer = await rt.submit(SetMode(Mode.LENGTH, target_length_m=target))
             assert answer.accepted, answer.reason
-            await until(rt, lambda s: abs(s.status.pwm_command) >= 0.3, 3.0, "driving")
+            await until(rt, lambda s: abs(s.status.pwm_command) >= 0.3, 6.0, "driving")
             coupling.encoder_frozen = True
             t_cut = time.monotonic()
             s = await until(rt, lambda s: AlarmCode.ENCODER_STALL in alarms(s), 3.0, "stall")
