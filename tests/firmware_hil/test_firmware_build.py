@@ -31,9 +31,11 @@ def test_hil_closes_the_loop_through_the_firmware(firmware: str) -> None:
     # on the MCU's clock, whatever the machine's load
     assert 250.0 < r["watchdog_ms"] <= 260.0
     assert r["rx_ring_dropped_bytes"] == 0 and r["feeder_frames_bad"] == 0
-    assert r["ticks"] >= 0.9 * 41 * 25  # 25 Hz (nearly) held over the 41 s trajectory
-    # the gap figure stands for the firmware only when the emulated MCU kept real time
+    # the loop and gap figures stand for the firmware only when the machine kept up (the
+    # emulated MCU within 20 ms of the wall clock); on an overloaded one they are its load's
     if r["realtime_ok"]:
+        assert r["ticks"] >= 0.95 * 41 * 25  # 25 Hz held over the 41 s trajectory
         assert r["in_band"] >= 0.80
     else:
+        assert r["ticks"] >= 0.8 * 41 * 25
         assert r["in_band"] >= 0.5, "far below the in-process 90 %, even for a lagging emulator"
