@@ -52,6 +52,7 @@ bool brakeCmd = true;
 bool watchdogTripped = true;  // power-up: held until the first valid CMD
 unsigned long lastCmdMs = 0;
 unsigned long lastReportMs = 0;
+unsigned long nextReportUs = 0;  // report schedule in µs: 1000 / rate_hz ms is rarely whole
 long lastReportTicks = 0;
 unsigned int txSeq = 0;
 
@@ -72,11 +73,26 @@ uint16_t crc16(const char *data, size_t len) {
 }
 
 // ---- encoder (x4 quadrature) ----------------------------------------------------------------------
+// Both channels changing between two interrupts is an illegal transition: an edge was lost
+// (noise, a broken channel, edges faster than the interrupt), so the count is no longer true.
+// It latches the ENCODER fault bit until the next valid CFG (the host sends one on every
+// (re)connection): the host must not trust a length from this count.
+volatile bool encoderFault = false;
+// Over-current latches: braking takes the current away at once, so an unlatched trip would
+// release the brake on the next pass of loop() and drive a jammed motor in bursts (and report
+// the bit only in the samples that happen to fall in a burst). Cleared by a CMD that holds
+// (brake=1) or switches the driver off (enable=0): the host's reaction to the fault bit.
+bool overcurrentLatched = false;
+// The e-stop latches the same way: closing the e-stop loop again must not restart the motor by
+// itself (IEC 60204-1, 9.2.5.4); a holding/disabling CMD with the loop closed re-arms it.
+bool estopLatched = false;
+
 void onEncoder() {
   static uint8_t prev = 0;
   uint8_t now = (digitalRead(PIN_ENC_A) << 1) | digitalRead(PIN_ENC_B);
   static const int8_t table[16] = {0, 1, -1, 0, -1, 0, 0, 1, 1, 0, 0, -1, 0, -1, 1, 0};
   encoderTicks += table[(prev << 2) | now];
+  if ((prev ^ now) == 3) encoderFault = true;
   prev = now;
 }
 
@@ -171,6 +187,10 @@ void handleLine(char *text, uint8_t len) {
     pwmPermille = (int)pwm;
     enableCmd = en == 1;
     brakeCmd = br == 1;
+    if (brakeCmd || !enableCmd) {  // the host holds: re-armed (if the cause has gone)
+      overcurrentLatched = false;
+      estopLatched = digitalRead(PIN_ESTOP) == HIGH;
+    }
     lastCmdMs = millis();
     watchdogTripped = false;
   } else if (strcmp(f[0], "TCCFG") == 0) {
@@ -181,8 +201,10 @@ void handleLine(char *text, uint8_t len) {
       return;
     }
     ticksPerRev = tpr;
+    encoderFault = false;  // a new connection judges the count afresh
     watchdogMs = (unsigned int)wd;
     rateHz = (unsigned int)hz;
+    nextReportUs = micros();
     char out[64];
     snprintf(out, sizeof(out), "TCCFA,%u,%ld,%ld,%u,%u", PROTOCOL_VERSION, seq, ticksPerRev,
              watchdogMs, rateHz);
@@ -224,9 +246,12 @@ void pollSerial() {
 uint8_t readFaults(long currentMa, long supplyMv) {
   uint8_t faults = 0;
   if (watchdogTripped) faults |= FAULT_WATCHDOG;
-  if (labs(currentMa) > OVERCURRENT_MA) faults |= FAULT_OVERCURRENT;
+  if (encoderFault) faults |= FAULT_ENCODER;
+  if (labs(currentMa) > OVERCURRENT_MA) overcurrentLatched = true;
+  if (overcurrentLatched) faults |= FAULT_OVERCURRENT;
   if (supplyMv < UNDERVOLTAGE_MV) faults |= FAULT_UNDERVOLTAGE;
-  if (digitalRead(PIN_ESTOP) == HIGH) faults |= FAULT_ESTOP;
+  if (digitalRead(PIN_ESTOP) == HIGH) estopLatched = true;
+  if (estopLatched) faults |= FAULT_ESTOP;
   return faults;
 }
 
@@ -269,6 +294,7 @@ void setup() {
   attachInterrupt(digitalPinToInterrupt(PIN_ENC_B), onEncoder, CHANGE);
   Serial.begin(115200);
   lastReportMs = millis();
+  nextReportUs = micros();
 }
 
 void loop() {
@@ -284,7 +310,11 @@ void loop() {
   } else {
     applyMotor(pwmPermille, enableCmd, brakeCmd);
   }
-  if (now - lastReportMs >= 1000UL / rateHz) {
+  unsigned long nowUs = micros();
+  if ((long)(nowUs - nextReportUs) >= 0) {
+    unsigned long periodUs = 1000000UL / rateHz;
+    nextReportUs += periodUs;
+    if ((long)(nowUs - nextReportUs) >= 0) nextReportUs = nowUs + periodUs;  // fell behind: no burst
     report(now);
   }
 }
