@@ -20,14 +20,21 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
     TETHER_RIG_CONFIG=/opt/tetherctl/docker/rig.toml
 
 WORKDIR /opt/tetherctl
-COPY pyproject.toml README.md ./
+# 1. the runtime dependencies alone (pyproject's [project] dependencies): this layer is rebuilt
+#    only when pyproject.toml changes, not at every change of the code
+COPY pyproject.toml ./
+RUN python -c "import tomllib; print('\n'.join(tomllib.load(open('pyproject.toml', 'rb'))['project']['dependencies']))" > requirements.txt \
+    && pip install --no-cache-dir -r requirements.txt
+# 2. the wheel (the dashboard static/ inside it as app.static), installed without its sources
+COPY setup.py README.md ./
 COPY app ./app
 COPY controller ./controller
 COPY hardware ./hardware
 COPY static ./static
 COPY docker ./docker
-# editable: the console serves static/ from this source tree
-RUN pip install --no-cache-dir -e . \
+RUN pip wheel --no-cache-dir --no-deps --wheel-dir /tmp/wheels . \
+    && pip install --no-cache-dir --no-deps /tmp/wheels/tetherctl-*.whl \
+    && rm -rf /tmp/wheels build ./*.egg-info app controller hardware static setup.py \
     && useradd --create-home --uid 1000 --groups dialout tether \
     && mkdir -p /data \
     && chown tether:tether /data

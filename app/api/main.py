@@ -43,7 +43,17 @@ from controller.trajectories import TRAJECTORIES
 log = logging.getLogger(__name__)
 
 RuntimeFactory = Callable[[Settings], RuntimeAPI]
-STATIC_DIR = Path(__file__).resolve().parents[2] / "static"
+
+
+def packaged_static_dir() -> Path:
+    """The dashboard: ``app/static`` of an installed wheel (setup.py maps static/ there), or
+    the repository's static/ in a source checkout (editable install)."""
+    app_dir = Path(__file__).resolve().parents[1]
+    installed = app_dir / "static"
+    return installed if installed.is_dir() else app_dir.parent / "static"
+
+
+STATIC_DIR = packaged_static_dir()
 LEASE_WATCH_PERIOD_S = 0.25
 BLUEOS_SERVICE = {
     "name": "tetherctl",

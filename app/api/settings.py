@@ -127,7 +127,8 @@ class Settings(BaseSettings):
         description="Record every tick and command to data_dir/recordings.sqlite3.",
     )
     static_dir: Path | None = Field(
-        default=None, description="Dashboard files (default: the repository's static/ directory)."
+        default=None,
+        description="Dashboard files (default: the installed package's copy of static/).",
     )
     allowed_hosts: list[HostName] = Field(
         default_factory=list,

@@ -41,6 +41,32 @@ def add_parser(subparsers: Any) -> None:
     parser.add_argument("--data-dir", type=Path, help="audit log and config directory")
 
 
+BLUEOS_DATA_DIR = "/usr/blueos/extensions/tetherctl"  # the host side of the extension's /data
+
+
+def check_data_dir(path: Path) -> None:
+    """UsageError naming the fix when this user cannot write the data directory (audit log,
+    settings, recordings, caches): Docker creates a bind mount's host directory as root, and a
+    console that cannot write its audit log refuses every command."""
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        probe = path / f".write-test-{os.getpid()}"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        uid, gid = os.getuid(), os.getgid()
+        try:
+            owner = f"owned by uid {path.stat().st_uid}"
+        except OSError:
+            owner = "cannot be created"
+        raise UsageError(
+            f"data directory {path} is not writable by uid {uid} ({owner}: {exc.strerror}). "
+            f"Fix: on the host, `sudo chown -R {uid}:{gid} DIR` where DIR is the directory "
+            f"bound to {path} (the BlueOS extension: {BLUEOS_DATA_DIR}), or set "
+            "TETHER_DATA_DIR / --data-dir to a directory this user can write"
+        ) from None
+
+
 def hardware_available() -> bool:
     return importlib.util.find_spec("hardware.hw_rig") is not None
 
@@ -93,6 +119,7 @@ def run(args: argparse.Namespace) -> int:
         err = exc.errors()[0]
         raise UsageError(f"--settings: {'.'.join(map(str, err['loc']))}: {err['msg']}") from None
     settings = loaded.with_tokens()
+    check_data_dir(settings.data_dir)
     check_port(settings.host, settings.port, "--port")
     if settings.viewer_enabled and settings.viewer_port != 0:
         check_port("127.0.0.1", settings.viewer_port, "--viewer-port")  # viser: loopback only

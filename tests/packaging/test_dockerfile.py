@@ -89,3 +89,33 @@ def test_rig_config_shipped_in_the_image_is_valid() -> None:
     assert "TETHER_RIG_CONFIG=/opt/tetherctl/docker/rig.toml" in env
     cfg = load_config(ROOT / "docker" / "rig.toml", environ={})
     assert cfg.feeder.port == "/dev/ttyUSB0"
+
+
+def test_installs_the_wheel_after_a_dependency_layer() -> None:
+    """Not editable (the wheel carries the dashboard); the dependencies are installed from
+    pyproject.toml alone, before the code is copied, so a code change reuses that layer."""
+    ins = instructions()
+    runs = [(i, rest) for i, (keyword, rest) in enumerate(ins) if keyword == "RUN"]
+    assert not any(re.search(r"pip install[^&]*\s-e\s", rest) for _, rest in runs)
+    copies = {rest.split()[0]: i for i, (keyword, rest) in enumerate(ins) if keyword == "COPY"}
+    deps = [i for i, rest in runs if "requirements.txt" in rest and "pip install" in rest]
+    wheel = [i for i, rest in runs if "pip wheel" in rest and ".whl" in rest]
+    assert deps and wheel, runs
+    assert copies["pyproject.toml"] < deps[0] < min(copies[d] for d in ("app", "static"))
+    assert max(copies[d] for d in ("app", "controller", "hardware", "static")) < wheel[0]
+
+
+def test_dependency_layer_reads_pyproject_dependencies() -> None:
+    """The RUN of the dependency layer, executed here: it lists exactly [project] dependencies."""
+    import subprocess
+    import sys
+    import tomllib
+
+    (run,) = [r for k, r in instructions() if k == "RUN" and "requirements.txt" in r]
+    extract = run.split("&&")[0].strip()
+    code = shlex.split(extract.split(">")[0])[2]
+    out = subprocess.run(
+        [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True
+    ).stdout.split()
+    with (ROOT / "pyproject.toml").open("rb") as f:
+        assert out == tomllib.load(f)["project"]["dependencies"]
