@@ -1,23 +1,29 @@
 # tetherctl: the feeder control loop and operator console, packaged as a BlueOS extension.
-#   docker build -t tetherctl .
-#   docker run --rm -p 8000:8000 -p 8080:8080 -v tetherctl-data:/data tetherctl            # simulated plant
-#   docker run --rm --network host --device /dev/ttyUSB0 -v tetherctl-data:/data \
-#       -e TETHER_PLANT=hardware -e TETHER_FEEDER_PORT=/dev/ttyUSB0 \
-#       -e TETHER_MAVLINK_URL=udpin:0.0.0.0:14660 tetherctl                                 # on a dive
+#   docker build --build-arg VERSION=0.1.0 -t tetherctl .
+#   docker run --rm --network host -v tetherctl-data:/data -e TETHER_PLANT=sim tetherctl  # simulated plant
+#   docker run --rm --network host --device /dev/ttyUSB0 -v tetherctl-data:/data tetherctl  # the rig of /data/rig.toml
+# On BlueOS: docs/operator-guide.md, section 5 (port 9130, the data directory, the MAVLink endpoint).
 FROM python:3.11-slim
 
+ARG VERSION=0.1.0
+ARG OWNER=tetherctl
+ARG REPO=tetherctl
+
+# One port (9130: not used by BlueOS core; the 3D view comes through it under /viewer/).
+# The hardware plant from the rig file in the data directory; until it exists the console
+# says "no hardware configured" (TETHER_PLANT=sim: the simulated plant, explicitly).
+# NUMBA_CACHE_DIR in /data: the kernels are compiled once, not at every container start.
 ENV PYTHONDONTWRITEBYTECODE=1 \
     PYTHONUNBUFFERED=1 \
     PIP_NO_CACHE_DIR=1 \
-    NUMBA_CACHE_DIR=/tmp/numba-cache \
+    NUMBA_CACHE_DIR=/data/numba-cache \
     TETHER_HOST=0.0.0.0 \
-    TETHER_PORT=8000 \
-    TETHER_VIEWER_PORT=8080 \
+    TETHER_PORT=9130 \
     TETHER_DATA_DIR=/data \
-    TETHER_PLANT=sim \
+    TETHER_PLANT=hardware \
+    TETHER_RIG_CONFIG=/data/rig.toml \
     TETHER_FEEDER_PORT=/dev/ttyUSB0 \
-    TETHER_MAVLINK_URL=udpin:0.0.0.0:14660 \
-    TETHER_RIG_CONFIG=/opt/tetherctl/docker/rig.toml
+    TETHER_MAVLINK_URL=udpin:0.0.0.0:14660
 
 WORKDIR /opt/tetherctl
 # 1. the runtime dependencies alone (pyproject's [project] dependencies): this layer is rebuilt
@@ -41,27 +47,33 @@ RUN pip wheel --no-cache-dir --no-deps --wheel-dir /tmp/wheels . \
 
 USER tether
 VOLUME ["/data"]
-EXPOSE 8000 8080
+EXPOSE 9130
 
 HEALTHCHECK --interval=15s --timeout=3s --start-period=20s --retries=3 \
-    CMD python -c "import os, urllib.request; urllib.request.urlopen('http://127.0.0.1:%s/api/v1/health' % os.environ.get('TETHER_PORT', '8000'), timeout=2)" || exit 1
+    CMD python -c "import os, urllib.request; urllib.request.urlopen('http://127.0.0.1:%s/api/v1/health' % os.environ.get('TETHER_PORT', '9130'), timeout=2)" || exit 1
 
 # One uvicorn worker: the process owns the feeder board and the MAVLink link. TETHER_PLANT picks
-# the simulated plant (default) or the rig of TETHER_RIG_CONFIG (TETHER_PLANT=hardware).
+# the rig of TETHER_RIG_CONFIG (hardware, the default) or the simulated plant (sim).
 CMD ["tetherctl", "serve"]
 
-LABEL version="0.1.0"
+LABEL version="$VERSION"
 LABEL type="device-integration"
 LABEL tags='["tether", "winch", "rov", "control"]'
 LABEL company='{"name": "tetherctl developers", "about": "Open tether management for small ROVs", "email": ""}'
 LABEL authors='[{"name": "tetherctl developers", "email": ""}]'
+LABEL readme="https://raw.githubusercontent.com/$OWNER/$REPO/{tag}/README.md"
+LABEL links='{\
+  "source": "https://github.com/'"$OWNER/$REPO"'",\
+  "support": "https://github.com/'"$OWNER/$REPO"'/issues",\
+  "documentation": "https://github.com/'"$OWNER/$REPO"'/blob/main/docs/operator-guide.md"\
+}'
 LABEL requirements="core >= 1.1"
 LABEL permissions='{\
-  "ExposedPorts": {"8000/tcp": {}, "8080/tcp": {}},\
+  "ExposedPorts": {"9130/tcp": {}},\
   "HostConfig": {\
     "Binds": ["/usr/blueos/extensions/tetherctl:/data"],\
     "Devices": [{"PathOnHost": "/dev/ttyUSB0", "PathInContainer": "/dev/ttyUSB0", "CgroupPermissions": "rwm"}],\
-    "PortBindings": {"8000/tcp": [{"HostPort": ""}], "8080/tcp": [{"HostPort": ""}]},\
+    "PortBindings": {"9130/tcp": [{"HostPort": ""}]},\
     "NetworkMode": "host"\
   }\
 }'

@@ -90,6 +90,7 @@ class Console:
     config_store: ConfigStore
     trajectories: list[str] = field(default_factory=list)
     viewer_url: str | None = None
+    setup_required: str | None = None  # "no hardware configured: ..." (commands refused)
     sessions: SessionBook = field(default_factory=SessionBook)
     frames: FrameCache = field(default_factory=FrameCache)  # shared by the telemetry sockets
     acked_alarms: dict[str, str] = field(default_factory=dict)  # alarm_key -> who

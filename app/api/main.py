@@ -55,14 +55,17 @@ def packaged_static_dir() -> Path:
 
 STATIC_DIR = packaged_static_dir()
 LEASE_WATCH_PERIOD_S = 0.25
-BLUEOS_SERVICE = {
+PROJECT_URL = "https://github.com/tetherctl/tetherctl"  # BlueOS's link to the project's page
+BLUEOS_SERVICE: dict[str, Any] = {
     "name": "tetherctl",
     "description": "Automatic tether payout with a buoy-ballast V-system: gap, length, release",
     "icon": "mdi-cable-data",
     "company": "tetherctl developers",
     "version": importlib.metadata.version("tetherctl"),
-    "webpage": "/",
+    "webpage": PROJECT_URL,
     "api": "/docs",
+    # the dashboard uses relative URLs only: BlueOS may serve it under its proxy path
+    "works_in_relative_paths": True,
 }
 
 
@@ -72,8 +75,16 @@ def default_runtime_factory(settings: Settings) -> RuntimeAPI:
     from app.runtime.clock import RealTimeClock
 
     if settings.plant == "hardware":
-        if settings.rig_config is None:
-            raise ValueError("rig_config: a hardware rig needs its configuration file")
+        if settings.rig_config is None or not settings.rig_config.exists():
+            from app.runtime.factory import build_unconfigured_runtime
+
+            runtime = build_unconfigured_runtime(
+                settings.rig_config,
+                loop_hz=settings.loop_hz,
+                clock=RealTimeClock(spin_s=settings.loop_spin_s),
+            )
+            log.warning("%s", runtime.setup_required)
+            return runtime
         from app.runtime.factory import build_hardware_runtime
 
         return build_hardware_runtime(
@@ -190,8 +201,10 @@ def create_app(
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         settings.data_dir.mkdir(parents=True, exist_ok=True)
-        runtime = _recorded(factory(settings), settings)
+        built = factory(settings)
+        runtime = _recorded(built, settings)
         console = Console(
+            setup_required=getattr(built, "setup_required", None),
             settings=settings,
             runtime=runtime,
             tokens=tokens,
@@ -260,7 +273,7 @@ def create_app(
         app.include_router(router, prefix="/api/v1")  # before the static files
 
     @app.get("/register_service", include_in_schema=False)
-    def _register_service() -> dict[str, str]:
+    def _register_service() -> dict[str, Any]:
         """BlueOS's extension metadata: BlueOS polls it to list the console in its menu."""
         return BLUEOS_SERVICE
 

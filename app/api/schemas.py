@@ -228,6 +228,11 @@ class HealthOut(BaseModel):
     t_s: float
     failsafe: bool
     tick_age_s: float = Field(description="Wall-clock age of the newest published tick, s.")
+    setup_required: str | None = Field(
+        default=None,
+        description="Why the console cannot command anything yet and what to do (e.g. 'no "
+        "hardware configured: write the rig file /data/rig.toml ...'); null when ready.",
+    )
 
 
 class CommandOut(BaseModel):
@@ -288,6 +293,9 @@ class ConsoleInfoOut(BaseModel):
     lease_timeout_s: float
     modes: list[str]
     trajectories: list[str]
+    setup_required: str | None = Field(
+        default=None, description="As in /health: what is missing before any command works."
+    )
 
 
 # ---------------------------------------------------------------- snapshot -> JSON

@@ -40,7 +40,7 @@ Origin = Annotated[
     ),
 ]
 
-VIEWER_PATH = "/viewer/"  # the console's proxy of the 3D view (app.api.viewer)
+VIEWER_PATH = "viewer/"  # the console's proxy of the 3D view (app.api.viewer), page-relative
 
 
 class Settings(BaseSettings):
@@ -67,7 +67,8 @@ class Settings(BaseSettings):
         default=None,
         max_length=500,
         description="Where the dashboard loads the 3D view from, relative to the console's page "
-        "(default /viewer/: the console's own port, same tokens).",
+        "(default viewer/: the console's own port, same tokens; relative, so it also works under "
+        "BlueOS's proxy path).",
     )
     scene_rate_hz: float = Field(
         default=30.0, gt=0.0, le=30.0, allow_inf_nan=False, description="3D view refresh rate, Hz."

@@ -49,7 +49,6 @@ from app.api.deps import WS_CLOSE_GOING_AWAY, WS_CLOSE_UNAUTHORIZED, Console, Pr
 router = APIRouter(tags=["3D view"])
 
 COOKIE = "tetherctl_viewer"
-COOKIE_PATH = "/viewer"
 COOKIE_MAX_AGE_S = 12 * 3600
 TICKET_TTL_S = 30.0
 MAX_TICKETS = 64  # outstanding; the oldest is dropped beyond
@@ -193,12 +192,13 @@ async def viewer_page(request: Request, path: str) -> Response:
         if role is None:
             raise HTTPException(401, "3D view: ticket unknown, used or expired")
         # the cookie opens the page and its websocket; the URL loses the spent ticket
-        redirect = RedirectResponse(request.url.path, status_code=303)
+        # (relative: under BlueOS's proxy the browser's path has a prefix this server never sees)
+        redirect = RedirectResponse("./" + request.url.path.rsplit("/", 1)[-1], status_code=303)
         redirect.set_cookie(
             COOKIE,
             make_cookie(console, role, time.time()),
             max_age=COOKIE_MAX_AGE_S,
-            path=request.scope.get("root_path", "") + COOKIE_PATH,
+            path=None,  # the browser's default: the view's directory (.../viewer), prefix included
             httponly=True,
             samesite="strict",
             secure=request.url.scheme == "https",

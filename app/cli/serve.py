@@ -78,15 +78,17 @@ def run(args: argparse.Namespace) -> int:
 
     if args.sim and args.config is not None:
         raise UsageError("--config: not with --sim")
+    unconfigured = False  # the container's rig file is missing: "no hardware configured"
     if not args.sim and args.config is None:  # the container's way: TETHER_PLANT, TETHER_RIG_CONFIG
         plant = os.environ.get("TETHER_PLANT", "")
         if plant == "sim":
             args.sim = True
         elif plant == "hardware" and os.environ.get("TETHER_RIG_CONFIG"):
             args.config = Path(os.environ["TETHER_RIG_CONFIG"])
+            unconfigured = not args.config.exists()
         elif plant not in ("", "hardware"):
             raise UsageError(f"TETHER_PLANT: must be 'sim' or 'hardware', got {plant!r}")
-    if not args.sim:
+    if not args.sim and not unconfigured:
         if args.config is None:
             raise UsageError("--config: a rig configuration is required (or use --sim)")
         if not hardware_available():
@@ -124,4 +126,8 @@ def run(args: argparse.Namespace) -> int:
     if settings.viewer_enabled and settings.viewer_port != 0:
         check_port("127.0.0.1", settings.viewer_port, "--viewer-port")  # viser: loopback only
     kind = "simulated plant" if args.sim else f"hardware rig {args.config}"
+    if unconfigured:
+        from hardware.unconfigured import setup_hint
+
+        kind = f"NO HARDWARE CONFIGURED ({setup_hint(args.config)})"
     return serve_app(settings, f"serve: {kind}", sources=token_sources(loaded, args.settings))

@@ -19,7 +19,7 @@ import numpy as np
 
 from app.runtime.clock import Clock, LockstepClock, RealTimeClock
 from app.runtime.runtime import Runtime
-from controller.commands import Mode
+from controller.commands import CommandResult, Mode, OperatorCommand, Stop
 from controller.config import ControllerConfig
 from controller.params import VSystemParams
 from controller.sensing import FlexChain, FlexChainConfig
@@ -157,3 +157,38 @@ def build_hardware_runtime(
     rig, controller, config_hz = build_hardware_parts(rig_config)
     hz = loop_hz if loop_hz is not None else config_hz
     return Runtime(rig, controller, hz, clock if clock is not None else RealTimeClock())
+
+
+class UnconfiguredRuntime(Runtime):
+    """The runtime of a console whose hardware is not configured yet (the BlueOS image before
+    its rig file exists): it ticks over :class:`hardware.unconfigured.UnconfiguredRig` (the core
+    holds: no input ever arrives) and refuses every command but STOP with
+    :attr:`setup_required`, the one line that says what to do."""
+
+    setup_required: str
+
+    async def submit(self, command: OperatorCommand, timeout_s: float = 1.0) -> CommandResult:
+        if not isinstance(command, Stop):
+            t_s = self._latest.t_s if self._latest is not None else 0.0
+            return CommandResult(command, False, self.setup_required, t_s)
+        return await super().submit(command, timeout_s)
+
+
+def build_unconfigured_runtime(
+    rig_config: Path | None, *, loop_hz: float = 25.0, clock: Clock | None = None
+) -> UnconfiguredRuntime:
+    """ "No hardware configured": the console starts, says so, and commands nothing."""
+    from hardware.unconfigured import UnconfiguredRig
+
+    rig = UnconfiguredRig(rig_config)
+    controller = FeederController(
+        ControllerConfig(loop_hz=loop_hz),
+        gap_table_for(VSystemParams()),
+        FlexChain(FlexChainConfig()),
+        Mode.HOLD,
+    )
+    runtime = UnconfiguredRuntime(
+        rig, controller, loop_hz, clock if clock is not None else RealTimeClock()
+    )
+    runtime.setup_required = rig.hint
+    return runtime

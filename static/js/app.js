@@ -247,7 +247,7 @@ async function main() {
   const telemetry = new Telemetry(
     () => {
       const proto = location.protocol === "https:" ? "wss" : "ws";
-      return `${proto}://${location.host}/api/v1/ws/telemetry?token=${encodeURIComponent(token())}&session=${encodeURIComponent(sessionId())}&ack=1${operatorName() ? `&name=${encodeURIComponent(operatorName())}` : ""}`;
+      return `${proto}://${location.host}${location.pathname.replace(/[^/]*$/, "")}api/v1/ws/telemetry?token=${encodeURIComponent(token())}&session=${encodeURIComponent(sessionId())}&ack=1${operatorName() ? `&name=${encodeURIComponent(operatorName())}` : ""}`;
     },
     {
       onSnapshot: async (msg) => {
@@ -350,7 +350,7 @@ function showReplayFrame(msg, plots) {
 function startReplay(runId, plots) {
   stopReplay(false);
   const proto = location.protocol === "https:" ? "wss" : "ws";
-  const url = `${proto}://${location.host}/api/v1/ws/replay/${runId}?token=${encodeURIComponent(token())}&session=${encodeURIComponent(sessionId())}`;
+  const url = `${proto}://${location.host}${location.pathname.replace(/[^/]*$/, "")}api/v1/ws/replay/${runId}?token=${encodeURIComponent(token())}&session=${encodeURIComponent(sessionId())}`;
   ui.replay = { runId, t0: 0, t1: 0, position: 0, playing: true, speed: 1, ended: false, dragging: false, clearPlots: true };
   ui.replay.client = new ReplayClient(url, {
     onFrame: (msg) => showReplayFrame(msg, plots),

@@ -79,7 +79,7 @@ def test_viser_view_is_read_only_on_a_loopback_port(
         wait_for(lambda: scene.frames >= 10)
         assert scene.server.get_host() == "127.0.0.1" and scene.port not in (0, settings.port)
         assert wait_for(lambda: scene._status_md.content.startswith("**hold**"))
-        assert client.get("/api/v1/info", headers=VW).json()["viewer_url"] == "/viewer/"
+        assert client.get("/api/v1/info", headers=VW).json()["viewer_url"] == "viewer/"
         # through the console's proxy (a viewer token): the scene and the text, nothing else
         with client.websocket_connect(
             "/viewer", subprotocols=[f"viser-v{viser.__version__}"], headers=VW

@@ -394,21 +394,24 @@ def test_a_single_use_ticket_opens_the_view_once(console: dict[str, Any]) -> Non
     r = httpx.post(base + "/api/v1/viewer/ticket", headers=vw_headers(), timeout=5.0)
     assert r.status_code == 200, r.text
     body = r.json()
-    assert body["expires_in_s"] <= 60 and body["url"].startswith("/viewer/?ticket=")
+    # relative to the console's page: it also works under BlueOS's proxy path
+    assert body["expires_in_s"] <= 60 and body["url"].startswith("viewer/?ticket=")
     ticket = body["ticket"]
     assert VIEWER not in body["url"] and OPERATOR not in body["url"]
     # the frame loads the URL: the ticket is redeemed for the view's cookie, the URL loses it
-    first = httpx.get(base + body["url"], timeout=10.0)
-    assert first.status_code == 303 and first.headers["location"] == "/viewer/"
+    first = httpx.get(base + "/" + body["url"], timeout=10.0)
+    assert first.status_code == 303 and first.headers["location"] == "./"
     cookie = first.cookies.get("tetherctl_viewer")
     assert cookie and ticket not in cookie and VIEWER not in cookie
     set_cookie = first.headers["set-cookie"].lower()
-    for attribute in ("httponly", "samesite=strict", "path=/viewer", "max-age="):
+    for attribute in ("httponly", "samesite=strict", "max-age="):
         assert attribute in set_cookie, set_cookie
+    # no absolute Path: the browser scopes it to the view's directory, whatever the prefix
+    assert "path=" not in set_cookie, set_cookie
     page = httpx.get(base + "/viewer/", cookies={"tetherctl_viewer": cookie}, timeout=10.0)
     assert page.status_code == 200 and '<div id="root">' in page.text
     # the ticket is spent: a second redemption is refused
-    assert httpx.get(base + body["url"], timeout=5.0).status_code == 401
+    assert httpx.get(base + "/" + body["url"], timeout=5.0).status_code == 401
     # the page's websocket carries the cookie (same origin, path /viewer): it sees the scene
     jar = {"Cookie": f"tetherctl_viewer={cookie}"}
     v = asyncio.run(visit(console["port"], "/viewer", "cookie", jar))

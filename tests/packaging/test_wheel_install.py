@@ -199,6 +199,10 @@ def test_wheel_install_serves_the_dashboard_as_unprivileged_user(installed: Path
         for asset in assets:  # relative to the page (BlueOS's proxy path)
             status, _, body = _get(base + "/" + asset.decode().removeprefix("/"))
             assert status == 200 and body, asset
+        # the image's default: the hardware plant from /data/rig.toml, not written yet
+        health = json.loads(_get(base + "/api/v1/health")[2])
+        assert health["plant_kind"] == "hardware", health
+        assert "no hardware configured" in (health["setup_required"] or ""), health
         status, _, body = _get(base + "/register_service")
         assert status == 200 and json.loads(body)["name"] == "tetherctl"
         assert not any(p.owner() == "root" for p in data.rglob("*")), "written as root"

@@ -36,17 +36,19 @@ def health(console: ConsoleDep) -> HealthOut:
             t_s=0.0,
             failsafe=True,
             tick_age_s=0.0,
+            setup_required=console.setup_required,
         )
     age = max(0.0, time.time() - snap.wall_time_s)
     # degraded when the loop has not published for 5 periods or the core holds on a fail-safe
     stale = age > 5.0 / max(console.settings.loop_hz, 1e-9)
     return HealthOut(
-        status="degraded" if stale or snap.status.failsafe else "ok",
+        status="degraded" if stale or snap.status.failsafe or console.setup_required else "ok",
         plant_kind=snap.plant_kind,
         seq=snap.seq,
         t_s=snap.t_s,
         failsafe=bool(snap.status.failsafe),
         tick_age_s=age,
+        setup_required=console.setup_required,
     )
 
 
@@ -68,6 +70,7 @@ def info(console: ConsoleDep, who: PrincipalDep) -> ConsoleInfoOut:
         lease_timeout_s=s.lease_timeout_s,
         modes=[m.value for m in Mode if m is not Mode.RELEASE],
         trajectories=console.trajectories,
+        setup_required=console.setup_required,
     )
 
 
