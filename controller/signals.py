@@ -104,6 +104,12 @@ class TetherStatus:
     tension_estimate_n: float | None
     healthy: bool
     mode: str
+    # the feeder's real state, for WINCH_STATUS's flags and fields (added; defaults: unknown)
+    braked: bool = False  # motor braked: the line is held (MAVLink LOCKED)
+    free_wheeling: bool = False  # motor driver disabled: the wheel turns freely (CLUTCH_ENGAGED)
+    at_min_length: bool = False  # at the configured minimum length (FULLY_RETRACTED)
+    supply_voltage_v: float | None = None  # the feeder board's supply, fresh samples only
+    motor_current_a: float | None = None  # the feeder board's motor current, fresh samples only
 
 
 @dataclass(frozen=True, slots=True)

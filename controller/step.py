@@ -191,6 +191,8 @@ class Measurements:
     rov_command_m_s: float | None  # the speed command, else the speed
     rov_speed_source: SpeedSource
     depth_m: float | None
+    supply_voltage_v: float | None = None  # of the newest feeder sample, when fresh
+    brake_engaged: bool = False  # the board reports its brake engaged (fresh sample)
 
 
 @dataclass(frozen=True, slots=True)
@@ -438,6 +440,10 @@ class FeederController:
             rov_command_m_s=rov_cmd if rov_cmd is not None else rov_speed,
             rov_speed_source=fresh_veh.speed_source if fresh_veh is not None else SpeedSource.NONE,
             depth_m=_finite_or_none(fresh_veh.depth_m) if fresh_veh is not None else None,
+            supply_voltage_v=(
+                _finite_or_none(fb.supply_voltage_v) if fb is not None and feeder_fresh else None
+            ),
+            brake_engaged=bool(fb.brake_engaged) if fb is not None and feeder_fresh else False,
         )
 
     def _measure_feeder(self, fb: FeederFeedback) -> float:
@@ -1020,6 +1026,15 @@ class FeederController:
             tension_estimate_n=tension,
             healthy=healthy,
             mode=self._mode.value,
+            braked=command.brake or m.brake_engaged,
+            free_wheeling=not command.enable,
+            at_min_length=tg.limits.at_min,
+            supply_voltage_v=m.supply_voltage_v,
+            motor_current_a=(
+                _finite_or_none(m.motor_current_a)
+                if m.feeder_ok and m.motor_current_a is not None
+                else None
+            ),
         )
         return TickOutput(command, status, results, tether)
 

@@ -13,8 +13,11 @@ velocity projected on the heading), ``MANUAL_CONTROL`` / ``RC_CHANNELS`` / ``SER
 (forward thrust command), ``NAMED_VALUE_FLOAT "FLEX"`` (flex sensor counts forwarded by the
 companion computer, hardware/companion/flex_forwarder.py).
 
-Published: ``WINCH_STATUS`` (line length, speed, tension, status flags) and ``NAMED_VALUE_FLOAT``
-``GAP`` and ``TLEN``, plus the winch HEARTBEAT at 1 Hz. pymavlink is imported lazily in open().
+Published, as a component of the detected vehicle (its system id, component 169):
+``WINCH_STATUS`` (line length m, speed m/s payout positive, tension **kg**, the feeder board's
+voltage and current, status flags from the feeder's state: :func:`winch_status_flags`) and
+``NAMED_VALUE_FLOAT`` ``GAP`` and ``TLEN`` (:data:`NAMED_VALUES`), plus the winch HEARTBEAT at
+1 Hz. pymavlink is imported lazily in open().
 
 The vehicle is believed only on the link (UDP source address) its heartbeat was detected on,
 until it is lost; with a ``signing_key`` only MAVLink 2 packets signed with it are believed and
@@ -46,9 +49,23 @@ MAV_MODE_FLAG_SAFETY_ARMED = 128
 MAV_STATE_ACTIVE = 4
 MAV_STATE_CRITICAL = 5
 GCS_SYSTEM_ID = 255  # ArduSub SYSID_MYGCS default
+# MAV_WINCH_STATUS_FLAG (MAVLink common.xml; pymavlink's dialect may stop at 8). There is no
+# "paying out" flag: paying out is MOVING with a positive WINCH_STATUS.speed, haul-in is
+# MOVING | RETRACTING with a negative one.
 WINCH_STATUS_HEALTHY = 1
-WINCH_STATUS_FULLY_RETRACTED = 2
+WINCH_STATUS_FULLY_RETRACTED = 2  # at the configured minimum length
 WINCH_STATUS_MOVING = 4
+WINCH_STATUS_CLUTCH_ENGAGED = 8  # "allowing motor to move freely": the driver disabled
+WINCH_STATUS_LOCKED = 16  # the motor braked: the line is held
+WINCH_STATUS_RETRACTING = 256  # hauling in
+MOVING_SPEED_M_S = 0.01
+STANDARD_GRAVITY_M_S2 = 9.80665  # WINCH_STATUS.tension is in kg (force / g)
+# NAMED_VALUE_FLOAT sent by tetherctl's winch component (docs/feeder-protocol.md): the names
+# Cockpit's generic indicators and QGC's MAVLink inspector show
+NAMED_VALUES = {
+    "GAP": "V-system gap measured by the flex sensor, m (not sent while unknown)",
+    "TLEN": "deployed tether length, m",
+}
 SUB_MODES = {
     0: "STABILIZE",
     1: "ACRO",
@@ -165,7 +182,7 @@ class ArduSubVehicle:
         *,
         target_system: int | None = None,
         target_component: int | None = None,
-        source_system: int = 1,
+        source_system: int | None = None,
         source_component: int = MAV_COMP_ID_WINCH,
         heartbeat_timeout_s: float = 2.0,
         value_timeout_s: float = 1.0,
@@ -180,7 +197,7 @@ class ArduSubVehicle:
     ) -> None:
         validate_url(url)
         check_signing_key(signing_key)
-        if not 1 <= source_system <= 254:
+        if source_system is not None and not 1 <= source_system <= 254:
             raise ValueError(
                 f"source_system={source_system}: must be 1..254 (255 is the pilot's GCS id, "
                 "tetherctl never poses as the ground station)"
@@ -200,6 +217,8 @@ class ArduSubVehicle:
         self.url = url
         self.target_system = target_system
         self.target_component = target_component
+        # None: the detected vehicle's system id (a component of that vehicle); nothing is
+        # sent before the vehicle is detected
         self.source_system = source_system
         self.source_component = source_component
         self.heartbeat_timeout_s = heartbeat_timeout_s
@@ -376,7 +395,7 @@ class ArduSubVehicle:
             conn = mavutil.mavlink_connection(
                 device,
                 baud=serial_baud(self.url),
-                source_system=self.source_system,
+                source_system=self.source_system or 1,  # replaced at detection when None
                 source_component=self.source_component,
                 dialect="ardupilotmega",
                 autoreconnect=True,
@@ -636,6 +655,15 @@ class ArduSubVehicle:
     def _send_periodic(self, conn: Any, now: float) -> None:
         mav = conn.mav
         with self._lock:
+            vehicle = self._vehicle
+        if self.source_system is None:  # adopt the vehicle's system id: a component of it
+            if vehicle is not None:
+                mav.srcSystem = vehicle[0]
+            elif not self.url.startswith(("udpout:", "tcp:")):
+                return  # listening and not detected yet: say nothing rather than guess an id
+            # a link we open (udpout, TCP client): the peer learns our address from our
+            # heartbeat, sent as system 1 (ArduSub's default) until the vehicle is detected
+        with self._lock:
             pending = self._pending
             publish = pending is not None and now - self._last_publish_s >= self.publish_period_s
             if publish:
@@ -651,29 +679,27 @@ class ArduSubVehicle:
                 0,
                 MAV_STATE_ACTIVE if healthy else MAV_STATE_CRITICAL,
             )
-        if publish and pending is not None:
+        if publish and pending is not None and (vehicle is not None or self.source_system):
             self._send_status(mav, pending, now)
 
     def _send_status(self, mav: Any, status: TetherStatus, now: float) -> None:
-        flags = 0
-        if status.healthy:
-            flags |= WINCH_STATUS_HEALTHY
-        if abs(status.line_speed_m_s) > 0.01:
-            flags |= WINCH_STATUS_MOVING
-        if status.length_m <= 0.0:
-            flags |= WINCH_STATUS_FULLY_RETRACTED
         length = status.length_m if math.isfinite(status.length_m) else math.nan
         speed = status.line_speed_m_s if math.isfinite(status.line_speed_m_s) else math.nan
         tension = status.tension_estimate_n
+        tension_kg = (
+            tension / STANDARD_GRAVITY_M_S2
+            if tension is not None and math.isfinite(tension)
+            else math.nan
+        )
         mav.winch_status_send(
             int(now * 1e6) & 0xFFFFFFFFFFFFFFFF,
             length,
             speed,
-            tension if tension is not None and math.isfinite(tension) else math.nan,
-            math.nan,  # voltage: the feeder board's is in the feeder status, not here
-            math.nan,
+            tension_kg,
+            _finite_or_nan(status.supply_voltage_v),
+            _finite_or_nan(status.motor_current_a),
             32767,  # temperature unknown (INT16_MAX)
-            flags,
+            winch_status_flags(status),
         )
         boot_ms = int((now - self._boot_s) * 1000.0) & 0xFFFFFFFF
         if status.gap_m is not None and math.isfinite(status.gap_m):
@@ -681,6 +707,29 @@ class ArduSubVehicle:
         if math.isfinite(status.length_m):
             mav.named_value_float_send(boot_ms, b"TLEN", status.length_m)
         self.published += 1
+
+
+def _finite_or_nan(x: float | None) -> float:
+    return x if x is not None and math.isfinite(x) else math.nan
+
+
+def winch_status_flags(status: TetherStatus) -> int:
+    """WINCH_STATUS.status from the feeder's real state (MAV_WINCH_STATUS_FLAG)."""
+    flags = 0
+    if status.healthy:
+        flags |= WINCH_STATUS_HEALTHY
+    if status.at_min_length:
+        flags |= WINCH_STATUS_FULLY_RETRACTED
+    speed = status.line_speed_m_s
+    if math.isfinite(speed) and abs(speed) > MOVING_SPEED_M_S:
+        flags |= WINCH_STATUS_MOVING
+        if speed < 0.0:
+            flags |= WINCH_STATUS_RETRACTING
+    if status.free_wheeling:
+        flags |= WINCH_STATUS_CLUTCH_ENGAGED
+    elif status.braked:
+        flags |= WINCH_STATUS_LOCKED
+    return flags
 
 
 class MavlinkFlexSensor:

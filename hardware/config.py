@@ -22,7 +22,7 @@ configuration") for an annotated example::
     mavlink = "udpin:0.0.0.0:14550"
     # target_system = 1        # default: the first autopilot heartbeat seen
     # target_component = 1
-    source_system = 1          # tetherctl's system id (never 255, the pilot's GCS)
+    # source_system = 1        # default: the detected vehicle's system id (never 255, the GCS)
     heartbeat_timeout_s = 2.0
     full_thrust_speed_m_s = 1.0
     # signing_key_file = "mavlink-signing.key"  # MAVLink 2 signing: 64 hex digits (32 bytes)
@@ -81,7 +81,7 @@ class VehicleLinkConfig:
     mavlink: str
     target_system: int | None = None
     target_component: int | None = None
-    source_system: int = 1
+    source_system: int | None = None  # None: adopt the detected vehicle's system id
     heartbeat_timeout_s: float = 2.0
     full_thrust_speed_m_s: float = 1.0
     servo_surge_weights: tuple[float, ...] | None = None
@@ -207,7 +207,7 @@ def parse_config(data: Mapping[str, Any], base_dir: Path | None = None) -> Hardw
         validate_url(url)
     except ValueError as exc:
         raise v.err("mavlink", str(exc)) from None
-    source_system = int(v.integer("source_system", 1, 1, 255) or 1)
+    source_system = v.integer("source_system", None, 1, 255)  # None: the vehicle's own id
     if source_system == 255:
         raise v.err("source_system", "255 is the pilot's GCS id; tetherctl never poses as the GCS")
     weights = v._get("servo_surge_weights")

@@ -234,8 +234,8 @@ def test_publishes_winch_status_from_the_winch_component() -> None:
         assert (ws.src_system, ws.src_component) == (1, MAV_COMP_ID_WINCH)
         assert ws.fields["line_length"] == pytest.approx(12.5)
         assert ws.fields["speed"] == pytest.approx(-0.2)  # haul-in negative
-        assert ws.fields["tension"] == pytest.approx(3.5)
-        assert ws.fields["status"] == 1 | 4  # HEALTHY | MOVING
+        assert ws.fields["tension"] == pytest.approx(3.5 / 9.80665)  # kg, as MAVLink defines
+        assert ws.fields["status"] == 1 | 4 | 256  # HEALTHY | MOVING | RETRACTING (haul-in)
         named = {r.fields["name"]: r for r in fake.received_of("NAMED_VALUE_FLOAT")}
         assert named["GAP"].fields["value"] == pytest.approx(0.8)
         assert named["TLEN"].fields["value"] == pytest.approx(12.5)
