@@ -37,6 +37,22 @@ def add_parser(subparsers: Any) -> None:
     )
     parser.add_argument("--loop-hz", type=float, default=25.0, help="control loop rate (25 Hz)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the simulated plant")
+    add_logging_options(parser)
+
+
+def add_logging_options(parser: argparse.ArgumentParser) -> None:
+    """--log-level / --log-json (default: $TETHER_LOG_LEVEL, else info)."""
+    from app.logsetup import LEVELS
+
+    parser.add_argument(
+        "--log-level",
+        choices=LEVELS,
+        default=os.environ.get("TETHER_LOG_LEVEL", "info").lower(),
+        help="log level (default info, or $TETHER_LOG_LEVEL)",
+    )
+    parser.add_argument(
+        "--log-json", action="store_true", help="log JSON lines instead of text lines"
+    )
 
 
 def check_port(host: str, port: int, flag: str) -> None:
@@ -128,23 +144,32 @@ def banner(settings: Any, title: str, sources: TokenSources | None = None) -> st
 
 
 def serve_app(
-    settings: Any, title: str, runtime_factory: Any = None, sources: TokenSources | None = None
+    settings: Any,
+    title: str,
+    runtime_factory: Any = None,
+    sources: TokenSources | None = None,
+    log_level: str = "info",
+    log_json: bool = False,
 ) -> int:
     """Run the console with one uvicorn worker; print the URLs once it is up (``sources``:
-    where the tokens come from, see :func:`banner`)."""
+    where the tokens come from, see :func:`banner`). Logging: :mod:`app.logsetup`."""
     import asyncio
 
     import uvicorn
 
     from app.api.main import create_app
+    from app.logsetup import configure_logging
 
+    configure_logging(log_level, log_json)
     app = create_app(settings, runtime_factory)
     config = uvicorn.Config(
         app,
         host=settings.host,
         port=settings.port,
         workers=1,
-        log_level="warning",
+        log_config=None,  # app.logsetup's configuration, uvicorn's loggers included
+        log_level=log_level,
+        access_log=True,  # through the handler that redacts ?token= and ?ticket=
         lifespan="on",
         ws_ping_interval=None,
         ws_per_message_deflate=False,
@@ -174,4 +199,10 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("--loop-hz: must be within 1 .. 200")
     settings, sources = build_settings(args, plant="sim")
     print("starting the simulated plant, the control loop and the console ...", file=sys.stderr)
-    return serve_app(settings, "demo: simulated plant, control loop and console", sources=sources)
+    return serve_app(
+        settings,
+        "demo: simulated plant, control loop and console",
+        sources=sources,
+        log_level=args.log_level,
+        log_json=args.log_json,
+    )

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from app.cli.common import UsageError, add_command
-from app.cli.demo import check_port, serve_app, token_sources
+from app.cli.demo import add_logging_options, check_port, serve_app, token_sources
 
 HELP = "the operator console over a hardware rig (or --sim)"
 
@@ -39,6 +39,7 @@ def add_parser(subparsers: Any) -> None:
     parser.add_argument("--viewer-port", type=int, help="internal loopback 3D view port (0: free)")
     parser.add_argument("--no-viewer", action="store_true", help="do not start the 3D view")
     parser.add_argument("--data-dir", type=Path, help="audit log and config directory")
+    add_logging_options(parser)
 
 
 BLUEOS_DATA_DIR = "/usr/blueos/extensions/tetherctl"  # the host side of the extension's /data
@@ -130,4 +131,10 @@ def run(args: argparse.Namespace) -> int:
         from hardware.unconfigured import setup_hint
 
         kind = f"NO HARDWARE CONFIGURED ({setup_hint(args.config)})"
-    return serve_app(settings, f"serve: {kind}", sources=token_sources(loaded, args.settings))
+    return serve_app(
+        settings,
+        f"serve: {kind}",
+        sources=token_sources(loaded, args.settings),
+        log_level=args.log_level,
+        log_json=args.log_json,
+    )

@@ -31,6 +31,7 @@ from app.runtime.api import (
 from app.runtime.clock import Clock, DeadlineSchedule, RealTimeClock
 from app.runtime.loop import LoopTimer, TickController, TickFrame, run_tick
 from app.runtime.mailbox import Latest, Mailbox
+from app.runtime.ratelog import RateLimitedLog
 from controller.commands import CommandResult, OperatorCommand, SetTargets
 from controller.signals import FeederCommand, RovCommand, RovSetpoint, RovThrust
 from hardware.interfaces import Rig
@@ -41,6 +42,7 @@ if TYPE_CHECKING:  # pragma: no cover - typing only
 log = logging.getLogger(__name__)
 
 MAX_LOOP_HZ = 1000.0
+LOG_INTERVAL_S = 10.0  # overruns and link changes: at most one line per kind and interval
 
 
 class Trajectory(Protocol):
@@ -177,6 +179,8 @@ class Runtime:
         self._ticks = 0
         self._tick_errors = 0
         self._observer_errors = 0
+        self.events = RateLimitedLog(log, LOG_INTERVAL_S)  # overruns, link changes
+        self._link_states: dict[str, str] = {}
         # simulation state
         self._trajectory_name: str | None = None
         self._trajectory: Trajectory | None = None
@@ -269,7 +273,17 @@ class Runtime:
             if self._stopped:
                 break
             self._tick_once(schedule)
-            schedule.advance(self._clock.now())
+            skipped = schedule.advance(self._clock.now())
+            if skipped:
+                self.events.log(
+                    "overrun",
+                    logging.WARNING,
+                    "control loop overrun: %d period(s) of %.1f ms skipped (%d in total)",
+                    skipped,
+                    self.period_s * 1e3,
+                    schedule.overruns,
+                )
+            self.events.flush()
             done += 1
 
     # -- the tick ---------------------------------------------------------------------------
@@ -331,11 +345,7 @@ class Runtime:
             plant_kind=self.plant_kind,
             status=frame.output.status,
             loop=self._loop_stats(schedule),
-            links={
-                "feeder": rig.feeder.status(),
-                "flex": rig.flex.status(),
-                "vehicle": rig.vehicle.status(),
-            },
+            links=self._links(rig),
             feeder=frame.feeder,
             vehicle=frame.vehicle,
             plant=plant,
@@ -343,6 +353,25 @@ class Runtime:
         )
         self._timer.record(lateness_s, time.perf_counter() - wall0)
         self._emit(snapshot)
+
+    def _links(self, rig: Rig) -> dict[str, Any]:
+        """The drivers' link status; a change of state is logged (bounded rate per link)."""
+        links = {
+            "feeder": rig.feeder.status(),
+            "flex": rig.flex.status(),
+            "vehicle": rig.vehicle.status(),
+        }
+        for name, status in links.items():
+            state = str(status.state)
+            before = self._link_states.get(name)
+            if state != before:
+                self._link_states[name] = state
+                level = logging.INFO if state == "open" else logging.WARNING
+                detail = f" ({status.detail})" if status.detail else ""
+                self.events.log(
+                    f"link:{name}", level, "link %s: %s -> %s%s", name, before, state, detail
+                )
+        return links
 
     def _publish_failed(
         self, t_s: float, schedule: DeadlineSchedule, lateness_s: float, wall0: float
