@@ -69,18 +69,20 @@ class Credential:
 
     id: str
     role: Role
+    person: str | None = None  # a named user (app.api.users): the audit names them
 
 
 class TokenAuthority:
     """Maps bearer tokens to credentials (constant-time comparison of every known token)."""
 
-    def __init__(self, operator_token: str, viewer_token: str) -> None:
+    def __init__(self, operator_token: str, viewer_token: str, users: Any = None) -> None:
         if operator_token == viewer_token:
             raise ValueError("operator and viewer tokens must differ")
         self._tokens = (
             (operator_token.encode(), Credential("operator", Role.OPERATOR)),
             (viewer_token.encode(), Credential("viewer", Role.VIEWER)),
         )
+        self._users = users  # app.api.users.UserStore: named, persistent secrets (optional)
 
     def identify(self, token: str | None) -> Credential | None:
         if not token:
@@ -90,6 +92,8 @@ class TokenAuthority:
         for known, credential in self._tokens:
             if hmac.compare_digest(known, given):
                 found = credential
+        if found is None and self._users is not None:
+            found = self._users.identify(token)
         return found
 
     def role_of(self, token: str | None) -> Role | None:

@@ -179,7 +179,8 @@ def principal_from(
     except SessionTaken as exc:
         raise HTTPException(403, str(exc)) from None
     role = credential.role
-    display = name or f"{role.value}@{client or 'local'}"
+    # a named user is who the secret says, whatever name the client declares
+    display = credential.person or name or f"{role.value}@{client or 'local'}"
     return Principal(role, session, display, client, credential.id)
 
 

@@ -29,6 +29,7 @@ from app.api.edge import EdgeGuard, EdgePolicy
 from app.api.routes import commands, lease, sim, status
 from app.api.routes import config as config_routes
 from app.api.settings import Settings
+from app.api.users import USERS_FILE, UserStore
 from app.api.ws import router as ws_router
 from app.missions import routes as missions_routes
 from app.recording import replay
@@ -189,7 +190,9 @@ def create_app(
     config_type = ControllerConfig
     assert settings.operator_token is not None and settings.viewer_token is not None
     tokens = TokenAuthority(
-        settings.operator_token.get_secret_value(), settings.viewer_token.get_secret_value()
+        settings.operator_token.get_secret_value(),
+        settings.viewer_token.get_secret_value(),
+        UserStore(settings.data_dir / USERS_FILE),
     )
     policy = EdgePolicy.build(
         hosts=[*settings.allowed_hosts, settings.host],

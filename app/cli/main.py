@@ -24,13 +24,26 @@ from app.cli import (
     runs,
     serve,
     simulate,
+    users,
 )
 from app.cli.common import CliParser, UsageError
 
 __all__ = ["UsageError", "build_parser", "main"]
 
 # in the order an operator meets them
-COMMANDS = (design, calibrate, demo, serve, emulate, evaluate, runs, mission, simulate, bench)
+COMMANDS = (
+    design,
+    calibrate,
+    demo,
+    serve,
+    users,
+    emulate,
+    evaluate,
+    runs,
+    mission,
+    simulate,
+    bench,
+)
 
 
 def installed_version() -> str:
