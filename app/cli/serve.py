@@ -68,6 +68,31 @@ def check_data_dir(path: Path) -> None:
         ) from None
 
 
+FIRST_OPERATOR = "operator"
+
+
+def first_operator(settings: Any) -> None:
+    """On the very first start (no named user yet) make the login ``operator`` and print its
+    link once: it survives restarts, unlike the generated shared tokens. Lost: ``tetherctl
+    users rotate operator`` on the host prints a new one."""
+    from app.api.users import USERS_FILE, UserError, UserStore
+
+    store = UserStore(settings.data_dir / USERS_FILE)
+    try:
+        if store.users():
+            return
+        token = store.add(FIRST_OPERATOR, "operator")
+    except (OSError, ValueError, UserError) as exc:
+        print(f"tetherctl serve: no first operator login ({exc})", flush=True)
+        return
+    print(
+        f"first start: made the operator login {FIRST_OPERATOR!r}, shown this once (it survives "
+        f"restarts; a new one: tetherctl users rotate {FIRST_OPERATOR}):\n"
+        f"  {settings.console_url(token)}",
+        flush=True,
+    )
+
+
 def hardware_available() -> bool:
     return importlib.util.find_spec("hardware.hw_rig") is not None
 
@@ -126,6 +151,7 @@ def run(args: argparse.Namespace) -> int:
     check_port(settings.host, settings.port, "--port")
     if settings.viewer_enabled and settings.viewer_port != 0:
         check_port("127.0.0.1", settings.viewer_port, "--viewer-port")  # viser: loopback only
+    first_operator(settings)
     kind = "simulated plant" if args.sim else f"hardware rig {args.config}"
     if unconfigured:
         from hardware.unconfigured import setup_hint

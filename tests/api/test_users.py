@@ -61,7 +61,11 @@ def cli(*args: str) -> subprocess.CompletedProcess[str]:
 
 
 def _token(out: str) -> str:
-    return next(w for w in out.split() if w.startswith("tcu_"))
+    import re
+
+    found = re.search(r"tcu_[0-9a-f]{12}_[A-Za-z0-9_-]{43}", out)
+    assert found, out
+    return found.group(0)
 
 
 def test_cli_add_list_rotate_remove(tmp_path: Path) -> None:
@@ -119,3 +123,56 @@ def test_named_users_log_in_across_restarts_and_the_audit_names_them(tmp_path: P
         new = store.rotate("alice")  # on the host, while the console runs
         assert c.get("/api/v1/whoami", headers=auth(alice, "t3")).status_code == 401
         assert c.get("/api/v1/whoami", headers=auth(new, "t4")).status_code == 200
+
+
+@pytest.mark.slow
+def test_first_start_of_serve_makes_one_operator_login_shown_once(tmp_path: Path) -> None:
+    import signal
+    import time
+
+    import httpx
+
+    from tests.api.live_server import free_port
+
+    outputs = []
+    for _ in range(2):
+        port = free_port()
+        proc = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "app.cli.main",
+                "serve",
+                "--sim",
+                "--no-viewer",
+                "--port",
+                str(port),
+                "--data-dir",
+                str(tmp_path),
+            ],
+            cwd=ROOT,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            env={**os.environ, "PYTHONUNBUFFERED": "1"},
+        )
+        try:
+            deadline = time.monotonic() + 60
+            while True:
+                assert proc.poll() is None, proc.communicate()
+                try:
+                    if httpx.get(f"http://127.0.0.1:{port}/api/v1/health").status_code == 200:
+                        break
+                except httpx.HTTPError:
+                    pass
+                assert time.monotonic() < deadline
+                time.sleep(0.1)
+        finally:
+            proc.send_signal(signal.SIGINT)
+            out, _ = proc.communicate(timeout=30)
+        outputs.append(out)
+    first, second = outputs
+    assert "first start: made the operator login 'operator'" in first
+    token = _token(first.split("first start:")[1])
+    assert UserStore(tmp_path / USERS_FILE).identify(token) is not None
+    assert "first start" not in second and token not in second
