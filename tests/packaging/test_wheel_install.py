@@ -53,11 +53,19 @@ def dockerfile_env() -> dict[str, str]:
 
 
 def _copy_source(dst: Path) -> None:
-    """The tracked files of the repository (what `COPY` would see, without local state)."""
-    ignore = shutil.ignore_patterns(
-        ".venv", ".git", "data", "build", "dist", "*.egg-info", "__pycache__", ".*_cache"
-    )
-    shutil.copytree(ROOT, dst, ignore=ignore)
+    """What the Dockerfile COPYs (and nothing else: no local state, no tests)."""
+    ignore = shutil.ignore_patterns("__pycache__", "*.pyc", "*.egg-info")
+    dst.mkdir(parents=True)
+    for keyword, rest in instructions():
+        if keyword != "COPY":
+            continue
+        *sources, _ = rest.split()
+        for name in sources:
+            src = ROOT / name
+            if src.is_dir():
+                shutil.copytree(src, dst / name, ignore=ignore)
+            else:
+                shutil.copy2(src, dst / name)
 
 
 @pytest.fixture(scope="module")
