@@ -78,6 +78,7 @@ class Console:
     config_store: ConfigStore
     trajectories: list[str] = field(default_factory=list)
     viewer_url: str | None = None
+    setup_required: str | None = None  # "no hardware configured: ..." (commands refused)
     sessions: SessionBook = field(default_factory=SessionBook)
     frames: FrameCache = field(default_factory=FrameCache)  # shared by the telemetry sockets
     acked_alarms: dict[str, str] = field(default_factory=dict)  # alarm_key -> who
@@ -185,7 +186,8 @@ def principal_from(
     except SessionTaken as exc:
         raise HTTPException(403, str(exc)) from None
     role = credential.role
-    display = name or f"{role.value}@{client or 'local'}"
+    # a named user is who the secret says, whatever name the client declares
+    display = credential.person or name or f"{role.value}@{client or 'local'}"
     return Principal(role, session, display, client, credential.id)
 
 

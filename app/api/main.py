@@ -30,6 +30,7 @@ from app.api.edge import EdgeGuard, EdgePolicy
 from app.api.routes import commands, lease, sim, status
 from app.api.routes import config as config_routes
 from app.api.settings import Settings
+from app.api.users import USERS_FILE, UserStore
 from app.api.ws import router as ws_router
 from app.missions import routes as missions_routes
 from app.recording import replay
@@ -44,16 +45,29 @@ from controller.trajectories import TRAJECTORIES
 log = logging.getLogger(__name__)
 
 RuntimeFactory = Callable[[Settings], RuntimeAPI]
-STATIC_DIR = Path(__file__).resolve().parents[2] / "static"
+
+
+def packaged_static_dir() -> Path:
+    """The dashboard: ``app/static`` of an installed wheel (setup.py maps static/ there), or
+    the repository's static/ in a source checkout (editable install)."""
+    app_dir = Path(__file__).resolve().parents[1]
+    installed = app_dir / "static"
+    return installed if installed.is_dir() else app_dir.parent / "static"
+
+
+STATIC_DIR = packaged_static_dir()
 LEASE_WATCH_PERIOD_S = 0.25
-BLUEOS_SERVICE = {
+PROJECT_URL = "https://github.com/tetherctl/tetherctl"  # BlueOS's link to the project's page
+BLUEOS_SERVICE: dict[str, Any] = {
     "name": "tetherctl",
     "description": "Automatic tether payout with a buoy-ballast V-system: gap, length, release",
     "icon": "mdi-cable-data",
     "company": "tetherctl developers",
     "version": importlib.metadata.version("tetherctl"),
-    "webpage": "/",
+    "webpage": PROJECT_URL,
     "api": "/docs",
+    # the dashboard uses relative URLs only: BlueOS may serve it under its proxy path
+    "works_in_relative_paths": True,
 }
 
 
@@ -67,8 +81,14 @@ def default_runtime_factory(settings: Settings) -> RuntimeAPI:
     spin_s, rt_priority = settings.loop_spin_s, settings.loop_rt_priority
     process = settings.loop_isolation == "process"
     if settings.plant == "hardware":
-        if settings.rig_config is None:
-            raise ValueError("rig_config: a hardware rig needs its configuration file")
+        if settings.rig_config is None or not settings.rig_config.exists():
+            runtime = factory.build_unconfigured_runtime(
+                settings.rig_config,
+                loop_hz=settings.loop_hz,
+                clock=RealTimeClock(spin_s=spin_s),
+            )
+            log.warning("%s", runtime.setup_required)
+            return runtime
         if process:
             return factory.spawn_hardware_runtime(
                 settings.rig_config, spin_s=spin_s, rt_priority=rt_priority
@@ -176,7 +196,9 @@ def create_app(
     config_type = ControllerConfig
     assert settings.operator_token is not None and settings.viewer_token is not None
     tokens = TokenAuthority(
-        settings.operator_token.get_secret_value(), settings.viewer_token.get_secret_value()
+        settings.operator_token.get_secret_value(),
+        settings.viewer_token.get_secret_value(),
+        UserStore(settings.data_dir / USERS_FILE),
     )
     policy = EdgePolicy.build(
         hosts=[*settings.allowed_hosts, settings.host],
@@ -188,8 +210,10 @@ def create_app(
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         settings.data_dir.mkdir(parents=True, exist_ok=True)
-        runtime = _recorded(factory(settings), settings)
+        built = factory(settings)
+        runtime = _recorded(built, settings)
         console = Console(
+            setup_required=getattr(built, "setup_required", None),
             settings=settings,
             runtime=runtime,
             tokens=tokens,
@@ -262,7 +286,7 @@ def create_app(
         app.include_router(router, prefix="/api/v1")  # before the static files
 
     @app.get("/register_service", include_in_schema=False)
-    def _register_service() -> dict[str, str]:
+    def _register_service() -> dict[str, Any]:
         """BlueOS's extension metadata: BlueOS polls it to list the console in its menu."""
         return BLUEOS_SERVICE
 

@@ -25,7 +25,7 @@ from app.runtime.clock import Clock, LockstepClock, RealTimeClock
 from app.runtime.process import ProcessRuntime
 from app.runtime.runtime import Runtime
 from app.runtime.sim import SimControls
-from controller.commands import Mode
+from controller.commands import CommandResult, Mode, OperatorCommand, Stop
 from controller.config import ControllerConfig
 from controller.params import VSystemParams
 from controller.sensing import FlexChain, FlexChainConfig
@@ -279,3 +279,38 @@ def spawn_hardware_runtime(
     return ProcessRuntime(
         HardwareRecipe(str(rig_config), loop_hz=loop_hz, spin_s=spin_s, rt_priority=rt_priority)
     )
+
+
+class UnconfiguredRuntime(Runtime):
+    """The runtime of a console whose hardware is not configured yet (the BlueOS image before
+    its rig file exists): it ticks over :class:`hardware.unconfigured.UnconfiguredRig` (the core
+    holds: no input ever arrives) and refuses every command but STOP with
+    :attr:`setup_required`, the one line that says what to do."""
+
+    setup_required: str
+
+    async def submit(self, command: OperatorCommand, timeout_s: float = 1.0) -> CommandResult:
+        if not isinstance(command, Stop):
+            t_s = self._latest.t_s if self._latest is not None else 0.0
+            return CommandResult(command, False, self.setup_required, t_s)
+        return await super().submit(command, timeout_s)
+
+
+def build_unconfigured_runtime(
+    rig_config: Path | None, *, loop_hz: float = 25.0, clock: Clock | None = None
+) -> UnconfiguredRuntime:
+    """ "No hardware configured": the console starts, says so, and commands nothing."""
+    from hardware.unconfigured import UnconfiguredRig
+
+    rig = UnconfiguredRig(rig_config)
+    controller = FeederController(
+        ControllerConfig(loop_hz=loop_hz),
+        gap_table_for(VSystemParams()),
+        FlexChain(FlexChainConfig()),
+        Mode.HOLD,
+    )
+    runtime = UnconfiguredRuntime(
+        rig, controller, loop_hz, clock if clock is not None else RealTimeClock()
+    )
+    runtime.setup_required = rig.hint
+    return runtime

@@ -39,6 +39,7 @@ from app.runtime.clock import Clock, DeadlineSchedule, RealTimeClock
 from app.runtime.loop import LoopTimer, TickController, TickFrame, run_tick
 from app.runtime.mailbox import Latest, Mailbox, resolve
 from app.runtime.publish import Observer, Publisher, Subscription
+from app.runtime.ratelog import RateLimitedLog
 from app.runtime.sim import SimControls, SimulatedWorld, Trajectory
 from controller.commands import CommandResult, OperatorCommand, SetTargets
 from controller.signals import FeederCommand, RovCommand
@@ -54,6 +55,7 @@ log = logging.getLogger(__name__)
 MAX_LOOP_HZ = 1000.0
 STOP_JOIN_S = 2.0  # how long stop() waits for the loop thread to finish its tick
 ANSWER_GRACE_S = 1.0  # a command a tick took just as its caller timed out: wait for its answer
+LOG_INTERVAL_S = 10.0  # overruns and link changes: at most one line per kind and interval
 
 
 class ConfigurableController(TickController, Protocol):
@@ -161,6 +163,8 @@ class Runtime:
         self._stopped = False
         self._ticks = 0
         self._tick_errors = 0
+        self.events = RateLimitedLog(log, LOG_INTERVAL_S)  # overruns, link changes
+        self._link_states: dict[str, str] = {}
 
     @property
     def _latest(self) -> RuntimeSnapshot | None:
@@ -317,7 +321,17 @@ class Runtime:
             if self._stopped:
                 break
             self._tick_once(schedule)
-            schedule.advance(self._clock.now())
+            skipped = schedule.advance(self._clock.now())
+            if skipped:
+                self.events.log(
+                    "overrun",
+                    logging.WARNING,
+                    "control loop overrun: %d period(s) of %.1f ms skipped (%d in total)",
+                    skipped,
+                    self.period_s * 1e3,
+                    schedule.overruns,
+                )
+            self.events.flush()
             done += 1
 
     # -- the tick ---------------------------------------------------------------------------
@@ -378,11 +392,7 @@ class Runtime:
             plant_kind=self.plant_kind,
             status=frame.output.status,
             loop=self._loop_stats(schedule, lateness_s, wall0),
-            links={
-                "feeder": rig.feeder.status(),
-                "flex": rig.flex.status(),
-                "vehicle": rig.vehicle.status(),
-            },
+            links=self._links(rig),
             feeder=frame.feeder,
             vehicle=frame.vehicle,
             plant=sim.plant_view() if sim is not None and self._plant_snapshots else None,
@@ -390,6 +400,25 @@ class Runtime:
         )
         self._timer.record(lateness_s, time.perf_counter() - wall0)
         self._emit(snapshot)
+
+    def _links(self, rig: Rig) -> dict[str, Any]:
+        """The drivers' link status; a change of state is logged (bounded rate per link)."""
+        links = {
+            "feeder": rig.feeder.status(),
+            "flex": rig.flex.status(),
+            "vehicle": rig.vehicle.status(),
+        }
+        for name, status in links.items():
+            state = str(status.state)
+            before = self._link_states.get(name)
+            if state != before:
+                self._link_states[name] = state
+                level = logging.INFO if state == "open" else logging.WARNING
+                detail = f" ({status.detail})" if status.detail else ""
+                self.events.log(
+                    f"link:{name}", level, "link %s: %s -> %s%s", name, before, state, detail
+                )
+        return links
 
     def _publish_failed(
         self, t_s: float, schedule: DeadlineSchedule, lateness_s: float, wall0: float
