@@ -198,6 +198,7 @@ def _run(
             [sys.executable, "-m", "app.cli.main", "serve", "--config", str(rig), "--no-viewer",
              "--port", str(port), "--data-dir", str(tmp / "data")],
             cwd=ROOT, env=env, stdout=serve_log, stderr=subprocess.STDOUT,
+            start_new_session=True,  # its own process group: the console and its loop's process
         )  # fmt: skip
         console = Console(port, op, vw)
 
@@ -246,12 +247,13 @@ def _run(
             "the motor driven",
         )
         rises = len(board.brake_rises)
-        os.kill(proc.pid, signal.SIGSTOP)
+        # the whole host: the console and the loop's own process (a process group of its own)
+        os.killpg(proc.pid, signal.SIGSTOP)
         try:
             st = board.wait_state(lambda s: len(board.brake_rises) > rises, 5.0, "watchdog trip")
         finally:
             resumed = board.state
-            os.kill(proc.pid, signal.SIGCONT)
+            os.killpg(proc.pid, signal.SIGCONT)
         result["watchdog_ms"] = round((st.brake_rise_us - st.last_cmd_us) / 1000.0, 3)
         rise_us = st.brake_rise_us
         # the host resumes: it sees WATCHDOG (FEEDER_FAULT), holds once, the bit clears at that
