@@ -106,6 +106,9 @@ async function loadInfo(view3d) {
   applyLimits(ui.config);
   $("sim-banner").hidden = info.plant_kind !== "sim" || !!ui.replay;
   $("sim-panel").hidden = info.plant_kind !== "sim";
+  // hardware chosen but not described yet (the BlueOS image's first start): say what to do
+  $("setup-banner").textContent = info.setup_required ? `SETUP REQUIRED · ${info.setup_required}` : "";
+  $("setup-banner").hidden = !info.setup_required;
   const sel = $("mode-select");
   sel.innerHTML = "";
   for (const m of info.modes) { const o = document.createElement("option"); o.value = m; o.textContent = m; sel.appendChild(o); }
