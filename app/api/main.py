@@ -210,10 +210,12 @@ def create_app(
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         settings.data_dir.mkdir(parents=True, exist_ok=True)
+        from app.runtime.factory import UnconfiguredRuntime  # not at import: it loads the plant
+
         built = factory(settings)
         runtime = _recorded(built, settings)
         console = Console(
-            setup_required=getattr(built, "setup_required", None),
+            setup_required=built.setup_required if isinstance(built, UnconfiguredRuntime) else None,
             settings=settings,
             runtime=runtime,
             tokens=tokens,

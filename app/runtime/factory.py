@@ -37,6 +37,7 @@ from hardware.sim import scenario as scenarios
 from hardware.sim.plant import Plant
 from hardware.sim.rig import SimRig
 from hardware.sim.scenario import PlantScenario
+from hardware.unconfigured import UnconfiguredRig
 
 log = logging.getLogger(__name__)
 
@@ -287,7 +288,11 @@ class UnconfiguredRuntime(Runtime):
     holds: no input ever arrives) and refuses every command but STOP with
     :attr:`setup_required`, the one line that says what to do."""
 
-    setup_required: str
+    def __init__(
+        self, rig: UnconfiguredRig, controller: FeederController, loop_hz: float, clock: Clock
+    ) -> None:
+        super().__init__(rig, controller, loop_hz, clock)
+        self.setup_required = rig.hint
 
     async def submit(self, command: OperatorCommand, timeout_s: float = 1.0) -> CommandResult:
         if not isinstance(command, Stop):
@@ -300,8 +305,6 @@ def build_unconfigured_runtime(
     rig_config: Path | None, *, loop_hz: float = 25.0, clock: Clock | None = None
 ) -> UnconfiguredRuntime:
     """ "No hardware configured": the console starts, says so, and commands nothing."""
-    from hardware.unconfigured import UnconfiguredRig
-
     rig = UnconfiguredRig(rig_config)
     controller = FeederController(
         ControllerConfig(loop_hz=loop_hz),
@@ -309,8 +312,6 @@ def build_unconfigured_runtime(
         FlexChain(FlexChainConfig()),
         Mode.HOLD,
     )
-    runtime = UnconfiguredRuntime(
+    return UnconfiguredRuntime(
         rig, controller, loop_hz, clock if clock is not None else RealTimeClock()
     )
-    runtime.setup_required = rig.hint
-    return runtime

@@ -11,7 +11,7 @@ import typing
 from pathlib import Path
 from typing import Any
 
-from controller.config import declared_bounds
+from controller.config import check_declared
 from controller.params import BallastParams, BuoyParams, FeederParams, TetherParams, WaterParams
 from controller.signals import RovCommand, RovSetpoint, RovThrust
 from controller.tomlfile import TomlFileError, parse_toml
@@ -124,14 +124,12 @@ def _build(table: str, cls: type, data: object) -> Any:
         elif isinstance(default, float) or default is None:
             check_number(full, value)
             value = float(value)
-        if cls is FeederParams:  # the feeder's bounds are declared once, on FeederParams
-            try:
-                declared_bounds(FeederParams)[key].check(full, value)
-            except ValueError as exc:
-                raise ScenarioError(str(exc)) from None
         kwargs[key] = value
     try:
-        return cls(**kwargs)
+        record = cls(**kwargs)
+        if cls is FeederParams:  # plain physical parameters: bounds declared on the class,
+            check_declared(record, f"{table}.")  # checked as ControllerConfig checks its feeder
+        return record
     except (TypeError, ValueError) as exc:
         raise ScenarioError(f"[{table}]: {exc}") from exc
 

@@ -18,7 +18,6 @@ from app.api.schemas import (
     SimRovIn,
     ThrustIn,
 )
-from app.runtime.api import NotSimulated
 from controller.commands import Mode, SetMode
 from controller.signals import RovSetpoint, RovThrust
 
@@ -55,10 +54,7 @@ async def put_rov(body: SimRovIn, console: ConsoleDep, who: OperatorDep) -> SimA
         await console.audit.arecord(who, "sim.rov", dump, False, 422, str(exc))
         loc = ("name",) if body.kind == "trajectory" else ()
         raise InvalidValue(loc, str(exc)) from None
-    except NotSimulated as exc:
-        await console.audit.arecord(who, "sim.rov", dump, False, 409, str(exc))
-        raise
-    except Exception as exc:
+    except Exception as exc:  # NotSimulated, the lease: their own answers (409)
         await console.audit.arecord(who, "sim.rov", dump, False, 409, str(exc))
         raise
     await console.audit.arecord(who, "sim.rov", dump, True, 200)
