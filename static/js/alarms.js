@@ -139,6 +139,7 @@ export class AlarmPanel {
     for (const a of list) {
       const li = document.createElement("li");
       li.className = `${a.severity}${a.acknowledged_by ? " acked" : ""}`;
+      li.dataset.code = a.code;
       // a replayed alarm carries its code only (severity, message and start are not recorded)
       const wall = state && a.since_t_s !== null && a.since_t_s !== undefined && state.wall_time_s
         ? new Date((state.wall_time_s - (state.t_s - a.since_t_s)) * 1000) : null;

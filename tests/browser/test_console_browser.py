@@ -147,12 +147,13 @@ def test_operator_console_end_to_end(server: dict[str, Any], browser: Any) -> No
     page.fill('#config-form input[data-path=\'["limits","min_length_m"]\']', str(low))
     page.click("#config-save")
     page.click("#tab-dive")
-    page.wait_for_selector("#alarms button.ack", timeout=10000)
-    assert "length_min" in page.inner_text("#alarms")
-    page.click("#alarms button.ack")
+    # other alarms (gap_out_of_range while the length settles) may come and go: act on this one
+    page.wait_for_selector("#alarms li[data-code=length_min] button.ack", timeout=10000)
+    page.click("#alarms li[data-code=length_min] button.ack")
     try:
         page.wait_for_function(
-            "() => document.getElementById('alarms').textContent.includes('ack: ada')"
+            "() => (document.querySelector('#alarms li[data-code=length_min]')"
+            " || {textContent: ''}).textContent.includes('ack: ada')"
         )
     except Exception as exc:
         raise AssertionError(
