@@ -91,6 +91,11 @@ class VehicleTelemetry:
     armed: bool = True
     link_ok: bool = True  # heartbeat seen recently (driver's own link health)
     flex_counts: int | None = None  # flex sensor forwarded by the ROV (NAMED_VALUE_FLOAT FLEX)
+    # the ROV's horizontal position in the local frame (north, east of the origin, metres) when
+    # the vehicle knows it (ArduSub LOCAL_POSITION_NED from a DVL/USBL; the simulated ROV);
+    # the USV's follow behaviour needs it (issue 14)
+    north_m: float | None = None
+    east_m: float | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -136,3 +141,31 @@ class RovThrust:
 
 
 RovCommand = RovSetpoint | RovThrust
+
+
+@dataclass(frozen=True, slots=True)
+class UsvTelemetry:
+    """The surface vehicle (USV) that carries the feeder (the paper's future work, Section 6):
+    ArduRover in boat mode over MAVLink, or the simulated USV. Local frame: north and east of
+    the same origin as the ROV's position, metres; velocities over ground, m/s."""
+
+    t_s: float
+    seq: int
+    north_m: float
+    east_m: float
+    velocity_north_m_s: float
+    velocity_east_m_s: float
+    heading_rad: float  # 0 = north, positive clockwise (towards east)
+    link_ok: bool = True  # heartbeat seen recently
+    guided: bool = False  # the autopilot is in a mode that accepts position targets (GUIDED)
+    armed: bool = False
+
+
+@dataclass(frozen=True, slots=True)
+class UsvTarget:
+    """What tetherctl asks of the USV: go to and hold a position (local frame, metres), or hold
+    where it is (``hold``: the position fields are then ignored)."""
+
+    north_m: float
+    east_m: float
+    hold: bool = False

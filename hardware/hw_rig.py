@@ -19,7 +19,13 @@ from hardware.ardusub import ArduSubVehicle, MavlinkFlexSensor
 from hardware.config import HardwareConfig, load_config, load_flex_calibration
 from hardware.feeder_board import SerialFeederBoard
 from hardware.flex_serial import SerialFlexSensor
-from hardware.interfaces import FeederDriver, FlexSensorDriver, LinkStatus, VehicleDriver
+from hardware.interfaces import (
+    FeederDriver,
+    FlexSensorDriver,
+    LinkStatus,
+    UsvDriver,
+    VehicleDriver,
+)
 
 __all__ = ["HardwareRig", "build_hardware_rig", "feeder_params", "load_flex_calibration"]
 
@@ -30,11 +36,16 @@ class HardwareRig:
     kind: Literal["sim", "hardware"] = "hardware"
 
     def __init__(
-        self, feeder: FeederDriver, flex: FlexSensorDriver, vehicle: VehicleDriver
+        self,
+        feeder: FeederDriver,
+        flex: FlexSensorDriver,
+        vehicle: VehicleDriver,
+        usv: UsvDriver | None = None,
     ) -> None:
         self.feeder = feeder
         self.flex = flex
         self.vehicle = vehicle
+        self.usv = usv  # the feeder's USV (issue 14); None: a fixed feeder
         self._open = False
 
     def advance(self, t_s: float) -> None:

@@ -21,6 +21,8 @@ from controller.signals import (
     FeederFeedback,
     FlexSample,
     TetherStatus,
+    UsvTarget,
+    UsvTelemetry,
     VehicleTelemetry,
 )
 
@@ -80,6 +82,15 @@ class VehicleDriver(Driver, Protocol):
     def publish(self, status: TetherStatus) -> None: ...
 
 
+class UsvDriver(Driver, Protocol):
+    """The surface vehicle that carries the feeder (issue 14): its position and speed, and
+    position targets for it. Hardware: a second MAVLink vehicle (ArduRover, boat)."""
+
+    def read(self) -> UsvTelemetry | None: ...
+
+    def command(self, target: UsvTarget) -> None: ...
+
+
 @runtime_checkable
 class Rig(Protocol):
     """Everything the runtime ticks against: the three drivers plus the world's clock.
@@ -100,6 +111,11 @@ class Rig(Protocol):
 
     @property
     def vehicle(self) -> VehicleDriver: ...
+
+    @property
+    def usv(self) -> UsvDriver | None:
+        """The USV carrying the feeder, or None when the feeder is fixed (the default)."""
+        ...
 
     def advance(self, t_s: float) -> None: ...
 

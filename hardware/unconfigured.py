@@ -94,6 +94,10 @@ class UnconfiguredRig:
     def vehicle(self) -> _NoVehicle:
         return self._vehicle
 
+    @property
+    def usv(self) -> None:
+        return None
+
     def advance(self, t_s: float) -> None:
         pass
 

@@ -16,7 +16,7 @@ from controller.signals import (
     TetherStatus,
     VehicleTelemetry,
 )
-from hardware.interfaces import LinkState, LinkStatus
+from hardware.interfaces import LinkState, LinkStatus, UsvDriver
 from hardware.sim.plant import Plant
 
 
@@ -106,6 +106,7 @@ class SimRig:
         self.feeder = SimFeederDriver(plant)
         self.flex = SimFlexDriver(plant)
         self.vehicle = SimVehicleDriver(plant)
+        self.usv: UsvDriver | None = None  # the simulated USV (issue 14); None: a fixed feeder
 
     def advance(self, t_s: float) -> None:
         """Step the physics up to ``t_s`` (plant time; never backwards)."""
