@@ -39,6 +39,7 @@ class AlarmCode(enum.StrEnum):
     LENGTH_MAX = "length_max"
     STRETCHED = "stretched"  # V-system stretched (gap near maximum) for too long
     GAP_OUT_OF_RANGE = "gap_out_of_range"  # flex signal outside the calibrated range
+    LINE_DRAGGED = "line_dragged"  # the ROV pulls the line out faster than the feeder's target
 
 
 class Severity(enum.StrEnum):

@@ -258,6 +258,13 @@ class Limits:
     brake_speed_m_s: Annotated[float, Interval(gt=0.0, le=1.0)] = 0.02
     # ... or this long after the target speed reached zero
     brake_after_s: Annotated[float, Interval(ge=0.0, le=60.0)] = 1.0
+    # The ROV drags the line: measured payout faster than the speed loop's target by more than
+    # drag_margin_m_s for drag_time_s -> the feeder free-wheels (hauling against the ROV would
+    # pull it with the motor's whole force) until the line has been no faster than the target
+    # (plus half the margin) for drag_resume_s. Always on, like the stall detection.
+    drag_margin_m_s: Annotated[float, Interval(ge=0.05, le=0.5)] = 0.15
+    drag_time_s: Annotated[float, Interval(gt=0.0, le=2.0)] = 0.5
+    drag_resume_s: Annotated[float, Interval(gt=0.0, le=10.0)] = 1.0
 
     def __post_init__(self) -> None:
         check_declared(self, "limits.")

@@ -265,6 +265,18 @@ class _BrakeState:
 
 
 @dataclass(slots=True)
+class _DragState:
+    """The ROV dragging the line (limits.drag_*): since when the line has been too fast, the
+    free-wheel that yields to it, and since when it has been slow enough to resume."""
+
+    over_since_t_s: float | None = None
+    yielding: bool = False
+    slow_since_t_s: float | None = None
+    speed_m_s: float = 0.0  # the line's speed when yielding started (for the alarm)
+    target_m_s: float = 0.0  # the target it outran
+
+
+@dataclass(slots=True)
 class _ReleaseState:
     run: ReleaseRun | None = None
     stretched_since_t_s: float | None = None
@@ -301,6 +313,7 @@ class FeederController:
         self._flex = _FlexState()
         self._targets = _TargetState()
         self._brake = _BrakeState()
+        self._drag = _DragState()
         self._release = _ReleaseState()
         self._alarm_since: dict[AlarmCode, float] = {}
         self._limit_override = False
@@ -896,6 +909,7 @@ class FeederController:
         length limits (free-wheeling never passes them)."""
         b = self._brake
         b.zero_since_t_s = None
+        self._drag = _DragState()  # unpowered anyway: nothing to yield
         self._targets.line_speed_m_s = 0.0  # unpowered: no target speed
         if lv.at_max or (lv.at_min and m.line_speed_m_s < 0.0):
             return self._hold_now()
@@ -925,8 +939,11 @@ class FeederController:
         if limit_stop:
             return self._hold_now()
         if b.braked and (braked_mode or v_req == 0.0):
+            self._drag = _DragState()
             return _HOLD
         v_meas = m.line_speed_m_s
+        if not braked_mode and self._yield_to_drag(m, v_req):
+            return _FREE
         if b.braked or b.free_wheeling:
             # leave the brake / free-wheel: start from the measured speed, PWM 0
             b.braked = b.free_wheeling = False
@@ -939,6 +956,8 @@ class FeederController:
             self._limit_override = True
             v_t = clamp(v_t, lo, hi)
         ts.line_speed_m_s = v_t
+        if not braked_mode and self._dragged(m, v_t):
+            return _FREE
         if braked_mode and v_t == 0.0:
             if b.zero_since_t_s is None:
                 b.zero_since_t_s = m.t_s
@@ -948,12 +967,60 @@ class FeederController:
             b.zero_since_t_s = None
         return FeederCommand(self._loop.update(v_t, v_meas, m.dt_s), True, False)
 
+    def _dragged(self, m: Measurements, v_t: float) -> bool:
+        """The line has gone out faster than the tracked target ``v_t`` (0 when hauling in: a
+        slow haul-in is the motor's limit, not a drag) by more than limits.drag_margin_m_s for
+        limits.drag_time_s: the ROV drags it. Start yielding
+        (free-wheel) instead of hauling against the ROV with the motor's whole force."""
+        lim = self._cfg.limits
+        d = self._drag
+        if m.line_speed_m_s <= max(v_t, 0.0) + lim.drag_margin_m_s:  # hauling in: never
+            d.over_since_t_s = None
+            return False
+        if d.over_since_t_s is None:
+            d.over_since_t_s = m.t_s
+        if m.t_s - d.over_since_t_s < lim.drag_time_s - 1e-9:
+            return False
+        self._drag = _DragState(yielding=True, speed_m_s=m.line_speed_m_s, target_m_s=v_t)
+        self._free_now()
+        return True
+
+    def _yield_to_drag(self, m: Measurements, v_req: float) -> bool:
+        """While yielding: keep free-wheeling until the line has been no faster than the
+        (bounded) request plus half the margin for limits.drag_resume_s; then powered control
+        resumes from the measured speed (the free-wheel exit of :meth:`_drive_powered`)."""
+        d = self._drag
+        if not d.yielding:
+            return False
+        lim = self._cfg.limits
+        d.speed_m_s = max(d.speed_m_s, m.line_speed_m_s)
+        if m.line_speed_m_s > max(v_req, 0.0) + 0.5 * lim.drag_margin_m_s:
+            d.slow_since_t_s = None
+        elif d.slow_since_t_s is None:
+            d.slow_since_t_s = m.t_s
+        if d.slow_since_t_s is not None and m.t_s - d.slow_since_t_s >= lim.drag_resume_s - 1e-9:
+            self._drag = _DragState()
+            return False
+        self._free_now()
+        return True
+
+    def _free_now(self) -> None:
+        """Disable the driver now (free-wheel); the speed loop restarts from the measured
+        speed when powered control resumes."""
+        b = self._brake
+        b.braked = False
+        b.free_wheeling = True
+        b.zero_since_t_s = None
+        self._targets.line_speed_m_s = 0.0
+        self._loop.reset(0.0)
+
     def _hold_now(self) -> FeederCommand:
         """Brake now, PWM 0; the speed loop restarts from rest when the brake is released."""
         b = self._brake
         b.braked = True
         b.free_wheeling = False
         b.zero_since_t_s = None
+        self._drag = _DragState()
         self._targets.line_speed_m_s = 0.0
         self._loop.reset(0.0)
         return _HOLD
@@ -1188,6 +1255,17 @@ class FeederController:
                     Severity.WARNING,
                     f"V-system stretched (gap >= {cfg.release.stretched_gap_m:.2f} m) for "
                     f"{cfg.release.stretched_time_s:.0f} s or more{watch.auto_refused}.",
+                )
+            )
+        d = self._drag
+        if d.yielding:
+            active.append(
+                (
+                    AlarmCode.LINE_DRAGGED,
+                    Severity.CRITICAL,
+                    f"The ROV is dragging the line out at up to {d.speed_m_s:.2f} m/s, faster than "
+                    f"the feeder's {d.target_m_s:.2f} m/s target: the feeder free-wheels "
+                    f"instead of hauling against it, and resumes once the line slows.",
                 )
             )
         codes = {code for code, _, _ in active}

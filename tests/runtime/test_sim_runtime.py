@@ -274,3 +274,47 @@ def test_every_trajectory_starts_on_the_sim(name: str) -> None:
         await rt.stop()
 
     asyncio.run(main())
+
+
+def test_the_rov_outrunning_the_feeder_is_not_hauled_against() -> None:
+    """The defect: gap mode under an operator limit of 0.05 m/s, the ROV driven away at
+    0.6 m/s. The saturated flex (1.178 m) caps the gap error, the gap loop asked for 0.05 m/s
+    while the line went out at 0.58 m/s, and the speed loop hauled against the ROV at PWM -1:
+    22.7 N on the ROV for as long as it drove. Now the feeder free-wheels (critical
+    line_dragged) with only its back-drive friction on the line, and gap control resumes
+    once the ROV stops."""
+    from app.runtime.factory import demo_scenario
+    from controller.commands import SetTargets
+    from controller.signals import RovSetpoint
+
+    async def main() -> None:
+        rt = build_sim_runtime(scenario=demo_scenario(), clock=LockstepClock(), loop_hz=LOOP_HZ)
+        await rt.run_ticks(1)
+        modes = [rt.post(SetMode(Mode.GAP, source="t"))]
+        modes.append(rt.post(SetTargets(max_line_speed_m_s=0.05, source="t")))
+        await rt.run_ticks(50)
+        assert all(a.result().accepted for a in modes)
+        await rt.drive_rov(RovSetpoint(0.6, 2.0, 0.0))
+        await rt.run_ticks(int(8 * LOOP_HZ))  # the V stretches within 5 s, then 3 s dragged
+        pulls, pwms = [], []
+        for _ in range(int(5 * LOOP_HZ)):
+            s = await rt.run_ticks(1)
+            assert s.plant is not None and s.feeder is not None
+            pulls.append(s.plant.pull_n)
+            pwms.append(s.status.pwm_command)
+            assert s.plant.line_speed_m_s > 0.5  # dragged out at the ROV's pace
+        alarms = {a.code: a for a in s.status.alarms}
+        assert alarms[AlarmCode.LINE_DRAGGED].severity.value == "critical"
+        assert s.status.mode is Mode.GAP
+        assert max(pulls) < 8.0, max(pulls)  # was 22.7 N hauling at PWM -1
+        assert min(pwms) == 0.0 and max(pwms) == 0.0  # free-wheeling, no powered haul
+        # the ROV stops: the line slows, gap control resumes and pays out nothing more
+        await rt.drive_rov(RovSetpoint(0.0, 2.0, 0.0))
+        await rt.run_ticks(int(6 * LOOP_HZ))
+        s = rt.latest()
+        await rt.stop()
+        assert AlarmCode.LINE_DRAGGED not in {a.code for a in s.status.alarms}
+        assert s.status.mode is Mode.GAP and not s.status.failsafe
+        assert abs(s.status.line_speed_m_s) <= 0.06  # back under the operator's 0.05 m/s
+
+    asyncio.run(main())
