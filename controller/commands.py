@@ -39,6 +39,7 @@ class AlarmCode(enum.StrEnum):
     LENGTH_MAX = "length_max"
     STRETCHED = "stretched"  # V-system stretched (gap near maximum) for too long
     GAP_OUT_OF_RANGE = "gap_out_of_range"  # flex signal outside the calibrated range
+    USV_HELD = "usv_held"  # usv_follow on, an input stale: the USV holds position
     LINE_DRAGGED = "line_dragged"  # the ROV pulls the line out faster than the feeder's target
 
 
@@ -86,7 +87,16 @@ class Stop:
     source: str = "operator"
 
 
-OperatorCommand = SetMode | SetTargets | Release | Stop
+@dataclass(frozen=True, slots=True)
+class SetUsvFollow:
+    """Switch ``usv_follow`` on or off (issue 14): tetherctl steers the USV that carries the
+    feeder so the ROV's offset stays in the band; off -> the USV holds where it is."""
+
+    enabled: bool
+    source: str = "operator"
+
+
+OperatorCommand = SetMode | SetTargets | Release | Stop | SetUsvFollow
 
 
 @dataclass(frozen=True, slots=True)
@@ -131,3 +141,6 @@ class ControllerStatus:
     release_remaining_m: float | None
     ages: InputAges
     alarms: tuple[Alarm, ...] = field(default_factory=tuple)
+    # the USV carrying the feeder (issue 14): controller.usv.UsvState's value, the ROV's offset
+    usv_state: str = "none"
+    usv_offset_m: float | None = None

@@ -390,6 +390,29 @@ class TensionConfig:
 
 
 @dataclass(frozen=True, slots=True)
+class UsvFollowConfig:
+    """ROV-USV coordination (``usv_follow``, the paper's future work, Section 6; issue 14).
+
+    The USV holds position while the ROV's horizontal offset from it is at most ``outer_m``;
+    beyond, it goes towards the ROV until the offset is ``inner_m``, then holds again (the band
+    is the hysteresis that keeps the USV's travel small). A target is at most ``max_step_m``
+    from the USV. Any stale input (USV or ROV position older than ``max_age_s``, the USV not in
+    GUIDED, its link down) -> the USV holds position. ``feedforward`` scales the USV's speed
+    towards the ROV that gap mode hauls in (the slack the moving feeder makes)."""
+
+    inner_m: Annotated[float, Interval(ge=0.0, le=TETHER_LENGTH_MAX_M)] = 3.0
+    outer_m: Annotated[float, Interval(gt=0.0, le=TETHER_LENGTH_MAX_M)] = 8.0
+    max_step_m: Annotated[float, Interval(gt=0.0, le=1000.0)] = 50.0
+    max_age_s: Annotated[float, Interval(gt=0.0, le=10.0)] = 2.0
+    feedforward: Annotated[float, Interval(ge=0.0, le=2.0)] = 1.0
+
+    def __post_init__(self) -> None:
+        check_declared(self, "usv.")
+        if self.outer_m <= self.inner_m:
+            raise ValueError(f"usv.outer_m ({self.outer_m}) must be > usv.inner_m ({self.inner_m})")
+
+
+@dataclass(frozen=True, slots=True)
 class ControllerConfig:
     """Everything the feeder controller needs besides its inputs (Figure 14)."""
 
@@ -405,6 +428,7 @@ class ControllerConfig:
     release: ReleaseConfig = field(default_factory=ReleaseConfig)
     stall: StallConfig = field(default_factory=StallConfig)
     tension: TensionConfig = field(default_factory=TensionConfig)
+    usv: UsvFollowConfig = field(default_factory=UsvFollowConfig)
 
     def __post_init__(self) -> None:
         self.validate()
@@ -506,4 +530,5 @@ _SECTIONS: dict[str, type[Any]] = {
     "release": ReleaseConfig,
     "stall": StallConfig,
     "tension": TensionConfig,
+    "usv": UsvFollowConfig,
 }

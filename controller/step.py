@@ -16,7 +16,9 @@ the next (as ros2_controllers' ``update_and_write_commands``):
    requested line speed (controller.modes), the speed bound and the length caps;
 5. drive: hold (brake, PWM 0), free-wheel, or acceleration limit -> PI speed loop -> bounded,
    low-pass filtered, rate-limited PWM (controller.feeder.SpeedLoop);
-6. report: status, alarms and the TetherStatus for the vehicle link.
+6. report: status, alarms and the TetherStatus for the vehicle link;
+7. the USV (when the feeder rides on one, issue 14): ``usv_follow``'s target for it
+   (controller.usv).
 
 The controller's state lives in a few records: the feeder's (length counter, stall
 detector), the flex chain's last reading, the targets, the brake and free-wheel, the release.
@@ -42,6 +44,7 @@ from controller.commands import (
     Release,
     SetMode,
     SetTargets,
+    SetUsvFollow,
     Severity,
     Stop,
 )
@@ -93,8 +96,10 @@ from controller.signals import (
     FlexSample,
     SpeedSource,
     TetherStatus,
+    UsvTelemetry,
     VehicleTelemetry,
 )
+from controller.usv import NO_USV, UsvDecision, UsvFollower, UsvState, usv_speed_towards_rov_m_s
 
 __all__ = [
     "FeederController",
@@ -153,6 +158,7 @@ class TickInputs:
     flex: FlexSample | None
     vehicle: VehicleTelemetry | None
     commands: tuple[OperatorCommand, ...] = ()
+    usv: UsvTelemetry | None = None  # the USV carrying the feeder (None: a fixed feeder)
 
     def __post_init__(self) -> None:
         if not math.isfinite(self.t_s):
@@ -167,6 +173,7 @@ class TickOutput:
     status: ControllerStatus
     results: tuple[CommandResult, ...]
     tether_status: TetherStatus
+    usv: UsvDecision = NO_USV  # the USV's command (controller.usv)
 
 
 # ---------------------------------------------------------------------------- phase records
@@ -193,6 +200,10 @@ class Measurements:
     depth_m: float | None
     supply_voltage_v: float | None = None  # of the newest feeder sample, when fresh
     brake_engaged: bool = False  # the board reports its brake engaged (fresh sample)
+    # the USV's speed towards the ROV (fresh USV and ROV positions only): the slack it makes
+    usv_towards_rov_m_s: float | None = None
+    usv: UsvTelemetry | None = None  # the newest USV sample, as received (usv_follow judges it)
+    vehicle: VehicleTelemetry | None = None  # the newest vehicle sample, as received
 
 
 @dataclass(frozen=True, slots=True)
@@ -317,6 +328,7 @@ class FeederController:
         self._release = _ReleaseState()
         self._alarm_since: dict[AlarmCode, float] = {}
         self._limit_override = False
+        self._usv = UsvFollower(config.usv)
 
     # ------------------------------------------------------------------ properties
     @property
@@ -377,6 +389,7 @@ class FeederController:
         if tg.length_m is not None:
             tg.length_m = clamp(tg.length_m, config.limits.min_length_m, config.limits.max_length_m)
         self._cfg = config
+        self._usv.config = config.usv
         return CommandResult(marker, True, "", t)
 
     # ------------------------------------------------------------------ the tick
@@ -392,8 +405,14 @@ class FeederController:
         targets = self._target(m, watch)
         # 5. drive: hold, free-wheel, or acceleration limit -> PI speed loop -> PWM
         command = self._drive(m, targets)
+        # 7. the USV: usv_follow's target (before the report: its alarm is reported)
+        usv = (
+            self._usv.update(m.t_s, inputs.usv, inputs.vehicle)
+            if inputs.usv is not None or self._usv.enabled
+            else NO_USV
+        )
         # 6. report: status, alarms, the TetherStatus for the vehicle
-        return self._report(m, targets, watch, command, results)
+        return self._report(m, targets, watch, command, results, usv)
 
     # ------------------------------------------------------------------ 1. measure
     def _measure(self, inputs: TickInputs) -> Measurements:
@@ -428,6 +447,10 @@ class FeederController:
         rov_speed = _finite_or_none(fresh_veh.speed_m_s) if fresh_veh is not None else None
         rov_cmd = _finite_or_none(fresh_veh.speed_command_m_s) if fresh_veh is not None else None
         length = self._feeder.length
+        usv = inputs.usv
+        towards = None
+        if usv is not None and fresh_veh is not None and not self._usv.stale(t, usv, fresh_veh):
+            towards = _finite_or_none(usv_speed_towards_rov_m_s(usv, fresh_veh))
         return Measurements(
             t_s=t,
             dt_s=dt,
@@ -457,6 +480,9 @@ class FeederController:
                 _finite_or_none(fb.supply_voltage_v) if fb is not None and feeder_fresh else None
             ),
             brake_engaged=bool(fb.brake_engaged) if fb is not None and feeder_fresh else False,
+            usv_towards_rov_m_s=towards,
+            usv=usv,
+            vehicle=veh,
         )
 
     def _measure_feeder(self, fb: FeederFeedback) -> float:
@@ -525,9 +551,12 @@ class FeederController:
         cfg = self._cfg
         st = cfg.staleness
         t = m.t_s
-        if isinstance(cmd, Stop):
+        if isinstance(cmd, Stop):  # STOP holds everything tetherctl moves: the USV too
             self._switch(Mode.HOLD)
+            self._usv.set_enabled(False)
             return CommandResult(cmd, True, "", t)
+        if isinstance(cmd, SetUsvFollow):
+            return self._set_usv_follow(cmd, m)
         if isinstance(cmd, SetMode):
             try:
                 mode = Mode(cmd.mode)
@@ -565,6 +594,21 @@ class FeederController:
         if isinstance(cmd, Release):
             return self._release_command(cmd, cmd.length_m, cmd.speed_m_s, m, clear_stall=False)
         return CommandResult(cmd, False, f"unknown command {type(cmd).__name__}.", t)
+
+    def _set_usv_follow(self, cmd: SetUsvFollow, m: Measurements) -> CommandResult:
+        """usv_follow on (refused, with the reason, unless the USV can follow now) or off."""
+        if not isinstance(cmd.enabled, bool):
+            return CommandResult(cmd, False, "usv_follow: enabled must be true or false.", m.t_s)
+        if cmd.enabled:
+            if m.usv is None:
+                return CommandResult(
+                    cmd, False, "usv_follow refused: this rig has no USV (a fixed feeder).", m.t_s
+                )
+            why = self._usv.problem(m.t_s, m.usv, m.vehicle)
+            if why:
+                return CommandResult(cmd, False, f"usv_follow refused: {why}.", m.t_s)
+        self._usv.set_enabled(cmd.enabled)
+        return CommandResult(cmd, True, "", m.t_s)
 
     def _length_target_problem(self, target: float) -> str:
         lim = self._cfg.limits
@@ -851,13 +895,19 @@ class FeederController:
         if mode == Mode.GAP and gap is not None:
             gc = self._cfg.gap
             still = rov_speed is not None and abs(rov_speed) < gc.still_speed_m_s
-            return gap_speed_m_s(
-                gap,
-                target_gap,
-                g.gap_kp_1_s,
-                g.gap_feedforward,
-                rov_speed,
-                gc.still_payout_deadband_m if still else 0.0,
+            # the USV closing in on the ROV slackens the tether at its speed: haul that in
+            towards = m.usv_towards_rov_m_s
+            usv_ff = self._cfg.usv.feedforward * towards if towards is not None else 0.0
+            return (
+                gap_speed_m_s(
+                    gap,
+                    target_gap,
+                    g.gap_kp_1_s,
+                    g.gap_feedforward,
+                    rov_speed,
+                    gc.still_payout_deadband_m if still else 0.0,
+                )
+                - usv_ff
             )
         if mode == Mode.LENGTH:
             target = self._targets.length_m
@@ -1033,11 +1083,12 @@ class FeederController:
         watch: ReleaseWatch,
         command: FeederCommand,
         results: tuple[CommandResult, ...],
+        usv: UsvDecision,
     ) -> TickOutput:
         """Status, alarms and the TetherStatus for the vehicle link."""
         cfg = self._cfg
         v = m.verdict
-        alarms = self._alarms(m, tg, watch)
+        alarms = self._alarms(m, tg, watch, usv)
         run = self._release.run
         releasing = run is not None and self._mode == Mode.RELEASE
         status = ControllerStatus(
@@ -1064,6 +1115,8 @@ class FeederController:
             ),
             ages=InputAges(flex_s=v.flex_age_s, feeder_s=v.feeder_age_s, vehicle_s=v.vehicle_age_s),
             alarms=alarms,
+            usv_state=usv.state.value,
+            usv_offset_m=usv.offset_m,
         )
         healthy = not tg.failsafe and all(a.severity != Severity.CRITICAL for a in alarms)
         tension: float | None = None
@@ -1103,7 +1156,7 @@ class FeederController:
                 else None
             ),
         )
-        return TickOutput(command, status, results, tether)
+        return TickOutput(command, status, results, tether, usv)
 
     # ------------------------------------------------------------------ mode changes
     def _switch(self, mode: Mode) -> None:
@@ -1142,7 +1195,9 @@ class FeederController:
         if back == Mode.LENGTH:
             self._targets.length_m = length_m  # keep the released cable
 
-    def _alarms(self, m: Measurements, tg: Targets, watch: ReleaseWatch) -> tuple[Alarm, ...]:
+    def _alarms(
+        self, m: Measurements, tg: Targets, watch: ReleaseWatch, usv: UsvDecision
+    ) -> tuple[Alarm, ...]:
         """The active alarms, each with the time it became active (kept while it lasts)."""
         cfg = self._cfg
         st = cfg.staleness
@@ -1256,6 +1311,10 @@ class FeederController:
                     f"V-system stretched (gap >= {cfg.release.stretched_gap_m:.2f} m) for "
                     f"{cfg.release.stretched_time_s:.0f} s or more{watch.auto_refused}.",
                 )
+            )
+        if usv.state == UsvState.HELD:
+            active.append(
+                (AlarmCode.USV_HELD, Severity.WARNING, f"USV holds position: {usv.reason}.")
             )
         d = self._drag
         if d.yielding:

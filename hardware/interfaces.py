@@ -82,6 +82,7 @@ class VehicleDriver(Driver, Protocol):
     def publish(self, status: TetherStatus) -> None: ...
 
 
+@runtime_checkable
 class UsvDriver(Driver, Protocol):
     """The surface vehicle that carries the feeder (issue 14): its position and speed, and
     position targets for it. Hardware: a second MAVLink vehicle (ArduRover, boat)."""

@@ -107,6 +107,13 @@ class ReleaseIn(_In):
     speed_m_s: ReleaseSpeedM_S
 
 
+class UsvFollowIn(_In):
+    enabled: bool = Field(
+        description="usv_follow on (the USV carrying the feeder follows the ROV in a band) or "
+        "off (the USV holds where it is)."
+    )
+
+
 class SetpointIn(_In):
     kind: Literal["setpoint"]
     surge_speed_m_s: SimSpeedM_S = Field(description="Forward speed set-point, m/s.")
@@ -216,6 +223,15 @@ class StateOut(BaseModel):
     release_remaining_m: float | None
     feeder_state: Literal["powered", "braked", "free-wheel", "unknown"] = Field(
         "unknown", description="What the feeder does now: driven, braked, or unpowered."
+    )
+    usv_state: Literal["none", "off", "holding", "following", "held"] = Field(
+        "none",
+        description="The USV carrying the feeder: none (a fixed feeder), off (usv_follow off), "
+        "holding (in the band), following (going towards the ROV), held (an input is stale: "
+        "the USV holds position).",
+    )
+    usv_offset_m: float | None = Field(
+        None, description="The ROV's horizontal offset from the USV, m (when both are known)."
     )
     ages: AgesOut
     alarms: list[AlarmOut]
@@ -364,6 +380,8 @@ def state_dict(snap: Any, acked: dict[str, str] | None = None) -> dict[str, Any]
         "flex_signal": finite_or_none(s.flex_signal),
         "release_remaining_m": finite_or_none(s.release_remaining_m),
         "feeder_state": feeder_state(snap),
+        "usv_state": str(s.usv_state),
+        "usv_offset_m": finite_or_none(s.usv_offset_m),
         "ages": {
             "flex_s": finite_or_none(ages.flex_s),
             "feeder_s": finite_or_none(ages.feeder_s),

@@ -109,6 +109,8 @@ def state_from_row(row: tuple[Any, ...], run: RunInfo) -> dict[str, Any]:
         "flex_signal": _num(row, "flex_signal"),
         "release_remaining_m": _num(row, "release_remaining_m"),
         "feeder_state": "unknown",  # not recorded
+        "usv_state": "none",  # not recorded (schema 1)
+        "usv_offset_m": None,
         "ages": {
             "flex_s": _num(row, "age_flex_s"),
             "feeder_s": _num(row, "age_feeder_s"),

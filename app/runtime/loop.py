@@ -3,10 +3,11 @@
 Called every tick; must not block:
 
     rig.advance(t)                          # sim: physics up to t; hardware: no-op
-    inputs = TickInputs(t, feeder.read(), flex.read(), vehicle.read(), commands)
+    inputs = TickInputs(t, feeder.read(), flex.read(), vehicle.read(), commands, usv.read())
     out = controller.tick(inputs)           # the pure core
     rig.feeder.write(out.feeder_command)
     rig.vehicle.publish(out.tether_status)
+    usv.command(out.usv.target)             # a feeder on a USV only, when the core steers it
     after_write(t)                          # sim only: the ROV command for the next period
 
 Nothing else in tetherctl touches the drivers while the loop runs.
@@ -14,6 +15,7 @@ Nothing else in tetherctl touches the drivers while the loop runs.
 
 from __future__ import annotations
 
+import logging
 import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -23,9 +25,19 @@ import numpy as np
 
 from app.runtime.api import LoopStats
 from controller.commands import OperatorCommand
-from controller.signals import FeederFeedback, FlexSample, VehicleTelemetry
+from controller.signals import FeederFeedback, FlexSample, UsvTelemetry, VehicleTelemetry
 from controller.step import TickInputs, TickOutput
 from hardware.interfaces import Rig
+
+_log = logging.getLogger("tetherctl.loop")
+_last_usv_refusal: list[str] = [""]
+
+
+def _log_usv_refusal(reason: str) -> None:
+    """Log a refused USV target once per distinct reason (the loop would repeat it each tick)."""
+    if reason != _last_usv_refusal[0]:
+        _last_usv_refusal[0] = reason
+        _log.warning("USV target refused by its driver, not sent: %s", reason)
 
 
 class TickController(Protocol):
@@ -43,6 +55,7 @@ class TickFrame:
     flex: FlexSample | None
     vehicle: VehicleTelemetry | None
     output: TickOutput
+    usv: UsvTelemetry | None = None
 
 
 def run_tick(
@@ -57,14 +70,29 @@ def run_tick(
     feeder = rig.feeder.read()
     flex = rig.flex.read()
     vehicle = rig.vehicle.read()
+    usv_driver = rig.usv
+    usv = usv_driver.read() if usv_driver is not None else None
     output = controller.tick(
-        TickInputs(t_s=t_s, feeder=feeder, flex=flex, vehicle=vehicle, commands=tuple(commands))
+        TickInputs(
+            t_s=t_s,
+            feeder=feeder,
+            flex=flex,
+            vehicle=vehicle,
+            commands=tuple(commands),
+            usv=usv,
+        )
     )
     rig.feeder.write(output.feeder_command)
     rig.vehicle.publish(output.tether_status)
+    target = output.usv.target
+    if usv_driver is not None and target is not None:
+        try:
+            usv_driver.command(target)
+        except ValueError as exc:  # refused by the driver (beyond its reach): not sent
+            _log_usv_refusal(str(exc))
     if after_write is not None:
         after_write(t_s)
-    return TickFrame(t_s, feeder, flex, vehicle, output)
+    return TickFrame(t_s, feeder, flex, vehicle, output, usv)
 
 
 class LoopTimer:

@@ -120,6 +120,7 @@ class WheelRig:
         self.feeder = Wheel(cfg)
         self.flex = Flex(self)
         self.vehicle = Vehicle(self)
+        self.usv = None  # a fixed feeder
 
     def advance(self, t_s: float) -> None:
         dt = t_s - self.t_s

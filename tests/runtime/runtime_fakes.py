@@ -116,6 +116,7 @@ class FakeRig:
         self.feeder = FakeFeeder(self)
         self.flex = FakeFlex(self)
         self.vehicle = FakeVehicle(self)
+        self.usv = None  # a fixed feeder
         self.opened = 0
         self.closed = 0
 

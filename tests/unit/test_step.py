@@ -629,8 +629,11 @@ def test_config_round_trip_and_validation_messages() -> None:
         "release",
         "stall",
         "tension",
+        "usv",
     }
     assert ControllerConfig.from_dict({}) == ControllerConfig()
+    with pytest.raises(ValueError, match=r"usv\.outer_m \(3\.0\) must be > usv\.inner_m"):
+        ControllerConfig.from_dict({"usv": {"inner_m": 3.0, "outer_m": 3.0}})
     with pytest.raises(ValueError, match=r"gains\.gap_kp_1_s must be finite"):
         Gains(gap_kp_1_s=math.nan)
     with pytest.raises(ValueError, match=r"limits\.max_line_speed_m_s must be finite"):

@@ -1,4 +1,5 @@
-"""Operator commands: mode, targets, cable release (lease holder only) and STOP (anyone)."""
+"""Operator commands: mode, targets, cable release, usv_follow (lease holder only) and STOP
+(anyone)."""
 
 from __future__ import annotations
 
@@ -7,8 +8,8 @@ from typing import Any
 from fastapi import APIRouter
 
 from app.api.deps import ConsoleDep, OperatorDep, PrincipalDep
-from app.api.schemas import CommandOut, ErrorOut, ModeIn, ReleaseIn, TargetsIn
-from controller.commands import CommandResult, Release, SetMode, SetTargets, Stop
+from app.api.schemas import CommandOut, ErrorOut, ModeIn, ReleaseIn, TargetsIn, UsvFollowIn
+from controller.commands import CommandResult, Release, SetMode, SetTargets, SetUsvFollow, Stop
 
 router = APIRouter(tags=["commands"])
 
@@ -48,6 +49,17 @@ async def put_targets(body: TargetsIn, console: ConsoleDep, who: OperatorDep) ->
 async def post_release(body: ReleaseIn, console: ConsoleDep, who: OperatorDep) -> CommandOut:
     cmd = Release(length_m=body.length_m, speed_m_s=body.speed_m_s, source=who.name)
     return _out(await console.command(who, "release", body.model_dump(mode="json"), cmd))
+
+
+@router.put(
+    "/usv/follow",
+    response_model=CommandOut,
+    responses=REFUSALS,
+    summary="usv_follow on or off (a feeder on a USV; refused with the reason otherwise)",
+)
+async def put_usv_follow(body: UsvFollowIn, console: ConsoleDep, who: OperatorDep) -> CommandOut:
+    cmd = SetUsvFollow(enabled=body.enabled, source=who.name)
+    return _out(await console.command(who, "usv.follow", body.model_dump(mode="json"), cmd))
 
 
 @router.post(
