@@ -372,6 +372,138 @@ def plant_calibration_for(params: FlexSensorParams) -> FlexCalibration:
 
 
 # ------------------------------------------------------------------------------------------
+# the surface vehicle (USV) that carries the feeder, and the waves (hardware.sim.usv)
+# ------------------------------------------------------------------------------------------
+
+WAVE_SPECTRA = ("jonswap", "pierson_moskowitz")
+
+
+def _check_record(prefix: str, obj: object) -> None:
+    """Every number of a flat record within its :data:`RANGES` entry ``prefix.name``
+    (integers where the default is one), strings and booleans by type."""
+    assert dataclasses.is_dataclass(obj)
+    for f in fields(obj):
+        value = getattr(obj, f.name)
+        key = f"{prefix}.{f.name}"
+        if dataclasses.is_dataclass(value):
+            continue
+        if isinstance(f.default, bool):
+            if not isinstance(value, bool):
+                raise ScenarioError(f"{key}: expected true or false, got {shown(value)}")
+        elif isinstance(f.default, str):
+            continue  # checked by the record against its choices
+        else:
+            check_number(key, value, integer=isinstance(f.default, int))
+
+
+@dataclass(frozen=True, slots=True)
+class WaveParams:
+    """Long-crested irregular waves: a seeded sum of ``components`` cosines sampled from a
+    JONSWAP (or Pierson-Moskowitz) spectrum of significant height Hs and peak period Tp,
+    travelling towards ``direction_rad`` (0 = +x / north, positive clockwise, as yaw).
+    ``significant_height_m = 0`` is calm water. The phases and the frequencies within their
+    bins come from ``numpy.random.default_rng(seed)`` (independent of the sensor noise)."""
+
+    significant_height_m: float = 0.0
+    peak_period_s: float = 4.0
+    direction_rad: float = 0.0
+    spectrum: Literal["jonswap", "pierson_moskowitz"] = "jonswap"
+    peak_enhancement: float = 3.3  # JONSWAP gamma (1 = Pierson-Moskowitz)
+    components: int = 48
+    frequency_min_ratio: float = 0.5  # band sampled: [min, max] x the peak frequency
+    frequency_max_ratio: float = 3.0
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        _check_record("usv.waves", self)
+        if self.spectrum not in WAVE_SPECTRA:
+            raise ScenarioError(
+                f"usv.waves.spectrum: must be 'jonswap' or 'pierson_moskowitz', "
+                f"got {shown(self.spectrum)}"
+            )
+        if self.frequency_min_ratio >= self.frequency_max_ratio:
+            raise ScenarioError(
+                "usv.waves.frequency_min_ratio: must be < frequency_max_ratio "
+                f"({self.frequency_min_ratio:g} >= {self.frequency_max_ratio:g})"
+            )
+
+
+@dataclass(frozen=True, slots=True)
+class UsvParams:
+    """The simulated USV (:mod:`hardware.sim.usv`): a small twin-hull survey boat carrying the
+    feeder. Defaults: of the order of a 2 m, 75 kg catamaran (Maritime Robotics' Otter class,
+    as modelled in Fossen's Python Vehicle Simulator: added mass 0.1 m surge, 1.5 m sway,
+    1.7 I_z yaw); drag set so that full thrust (240 N) gives about 3 m/s. Estimates, not a
+    measured vehicle.
+
+    The feeder point is the lever arm (body frame: x forward, y right, z down, from the
+    vessel's centre on the waterline) rotated by heading, pitch and roll. At the start the
+    feeder point is at the scenario's ``feeder_position_m`` (the vessel's centre is placed
+    from it and the lever arm), so a scenario keeps its geometry when it gains a USV.
+    """
+
+    # rigid body and added mass
+    mass_kg: float = 75.0
+    inertia_yaw_kg_m2: float = 18.75  # m (L/4)^2, L = 2 m
+    added_mass_surge_kg: float = 7.5
+    added_mass_sway_kg: float = 112.5
+    added_inertia_yaw_kg_m2: float = 31.9
+    # damping: linear + quadratic, on the velocity through the water
+    damping_linear_surge_n_s_m: float = 20.0
+    damping_quadratic_surge_n_s2_m2: float = 20.0
+    damping_linear_sway_n_s_m: float = 60.0
+    damping_quadratic_sway_n_s2_m2: float = 150.0
+    damping_linear_yaw_n_m_s_rad: float = 50.0
+    damping_quadratic_yaw_n_m_s2_rad2: float = 20.0
+    # actuation (two fixed propellers: surge force and yaw moment, no sway force)
+    thrust_max_forward_n: float = 240.0
+    thrust_max_reverse_n: float = 130.0
+    yaw_moment_max_n_m: float = 80.0
+    # the feeder's lever arm from the vessel's centre (body frame, z down); the stern
+    lever_arm_x_m: float = -0.9
+    lever_arm_y_m: float = 0.0
+    lever_arm_z_m: float = 0.0
+    heading_rad: float = 0.0  # at the start (0 = +x / north, clockwise)
+    # the autopilot (go to a position at a bounded speed; station-keeping; hold)
+    cruise_speed_m_s: float = 1.0  # the bounded transit speed over ground
+    acceleration_max_m_s2: float = 0.3  # of the speed reference
+    position_gain_1_s: float = 0.4  # speed (m/s) per metre still to go
+    arrival_radius_m: float = 0.5  # transit -> station-keeping inside this distance
+    hold_radius_m: float = 1.5  # station-keeping -> transit again beyond this distance
+    station_speed_max_m_s: float = 0.3  # surge speed bound while station-keeping
+    heading_gain_1_s: float = 1.0  # yaw rate (rad/s) per radian of heading error
+    yaw_rate_max_rad_s: float = 0.4
+    speed_time_constant_s: float = 1.0
+    speed_integral_time_s: float = 4.0
+    yaw_rate_time_constant_s: float = 0.5
+    target_range_max_m: float = 2000.0  # targets farther from the origin are refused
+    tether_force: bool = True  # the tether's tension at the feeder acts on the vessel
+    waves: WaveParams = field(default_factory=WaveParams)
+
+    def __post_init__(self) -> None:
+        _check_record("usv", self)
+        if not isinstance(self.waves, WaveParams):
+            raise ScenarioError(f"usv.waves: expected WaveParams, got {type(self.waves).__name__}")
+        if self.arrival_radius_m >= self.hold_radius_m:
+            raise ScenarioError(
+                "usv.arrival_radius_m: must be < hold_radius_m "
+                f"({self.arrival_radius_m:g} >= {self.hold_radius_m:g})"
+            )
+
+    @property
+    def m11(self) -> float:
+        return self.mass_kg + self.added_mass_surge_kg
+
+    @property
+    def m22(self) -> float:
+        return self.mass_kg + self.added_mass_sway_kg
+
+    @property
+    def m33(self) -> float:
+        return self.inertia_yaw_kg_m2 + self.added_inertia_yaw_kg_m2
+
+
+# ------------------------------------------------------------------------------------------
 # the scenario
 # ------------------------------------------------------------------------------------------
 
@@ -402,6 +534,7 @@ class PlantScenario:
     kinematic: KinematicVehicleParams = field(default_factory=KinematicVehicleParams)
     rov: RovParams | None = None  # the vehicle of vehicle = "rov"; None = its defaults
     flex: FlexSensorParams | None = None  # None = its defaults
+    usv: UsvParams | None = None  # the feeder on a surface vehicle (issue 14); None: fixed
     compliant: bool = True  # False: no V-system on the cable (mode fixed_no_compliant)
     vehicle: Literal["kinematic", "rov"] = "kinematic"
     # geometry (world frame, z down)
@@ -515,6 +648,44 @@ RANGES: dict[str, tuple[float, float]] = {
     "kinematic.attachment_x_m": (-2.0, 2.0),
     "kinematic.attachment_y_m": (-2.0, 2.0),
     "kinematic.attachment_z_m": (-2.0, 2.0),
+    "usv.mass_kg": (1.0, 1e5),
+    "usv.inertia_yaw_kg_m2": (0.01, 1e6),
+    "usv.added_mass_surge_kg": (0.0, 1e5),
+    "usv.added_mass_sway_kg": (0.0, 1e5),
+    "usv.added_inertia_yaw_kg_m2": (0.0, 1e6),
+    "usv.damping_linear_surge_n_s_m": (0.0, 1e5),
+    "usv.damping_quadratic_surge_n_s2_m2": (0.0, 1e5),
+    "usv.damping_linear_sway_n_s_m": (0.0, 1e5),
+    "usv.damping_quadratic_sway_n_s2_m2": (0.0, 1e5),
+    "usv.damping_linear_yaw_n_m_s_rad": (0.0, 1e5),
+    "usv.damping_quadratic_yaw_n_m_s2_rad2": (0.0, 1e5),
+    "usv.thrust_max_forward_n": (0.1, 1e5),
+    "usv.thrust_max_reverse_n": (0.0, 1e5),
+    "usv.yaw_moment_max_n_m": (0.01, 1e5),
+    "usv.lever_arm_x_m": (-10.0, 10.0),
+    "usv.lever_arm_y_m": (-10.0, 10.0),
+    "usv.lever_arm_z_m": (0.0, 2.0),  # the feeder at or below the waterline
+    "usv.heading_rad": (-2 * math.pi, 2 * math.pi),
+    "usv.cruise_speed_m_s": (0.01, 5.0),
+    "usv.acceleration_max_m_s2": (0.01, 5.0),
+    "usv.position_gain_1_s": (0.01, 5.0),
+    "usv.arrival_radius_m": (0.05, 100.0),
+    "usv.hold_radius_m": (0.1, 500.0),
+    "usv.station_speed_max_m_s": (0.01, 5.0),
+    "usv.heading_gain_1_s": (0.01, 20.0),
+    "usv.yaw_rate_max_rad_s": (0.01, 5.0),
+    "usv.speed_time_constant_s": (0.05, 60.0),
+    "usv.speed_integral_time_s": (0.1, 1e4),
+    "usv.yaw_rate_time_constant_s": (0.05, 60.0),
+    "usv.target_range_max_m": (1.0, 1e5),
+    "usv.waves.significant_height_m": (0.0, 5.0),
+    "usv.waves.peak_period_s": (1.0, 25.0),
+    "usv.waves.direction_rad": (-2 * math.pi, 2 * math.pi),
+    "usv.waves.peak_enhancement": (1.0, 10.0),
+    "usv.waves.components": (1, 1000),
+    "usv.waves.frequency_min_ratio": (0.1, 1.0),
+    "usv.waves.frequency_max_ratio": (1.0, 10.0),
+    "usv.waves.seed": (0, 2**63 - 1),
 }
 
 
@@ -632,6 +803,19 @@ def validate_scenario(s: PlantScenario) -> None:
             raise ScenarioError(f"initial_gap_m: must be < 2 ell = {2 * ell:g} m")
     if s.rov is not None and not isinstance(s.rov, RovParams):
         raise ScenarioError(f"rov: expected RovParams or None, got {type(s.rov).__name__}")
+    if s.usv is not None:
+        if not isinstance(s.usv, UsvParams):
+            raise ScenarioError(f"usv: expected UsvParams or None, got {type(s.usv).__name__}")
+        if any(c != 0.0 for c in s.feeder_velocity_m_s):
+            raise ScenarioError(
+                "feeder_velocity_m_s: must be [0, 0, 0] with a [usv] (the USV moves the feeder)"
+            )
+        if s.feeder_position_m[2] != s.usv.lever_arm_z_m:
+            raise ScenarioError(
+                "feeder_position_m[2]: with a [usv] it must equal usv.lever_arm_z_m "
+                f"({s.feeder_position_m[2]:g} != {s.usv.lever_arm_z_m:g}; the feeder rides on "
+                "the USV)"
+            )
     if s.flex is not None and not isinstance(s.flex, FlexSensorParams):
         raise ScenarioError(f"flex: expected FlexSensorParams or None, got {type(s.flex).__name__}")
     for prefix, obj in (

@@ -16,13 +16,21 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from controller.signals import FeederCommand, FlexSample, RovCommand, VehicleTelemetry
+from controller.signals import (
+    FeederCommand,
+    FlexSample,
+    RovCommand,
+    UsvTarget,
+    UsvTelemetry,
+    VehicleTelemetry,
+)
 from hardware.sim.feeder import FeederModel
 from hardware.sim.flex import FlexSensorModel
 from hardware.sim.kinematic import KinematicVehicle
 from hardware.sim.params import FlexSensorParams, PlantScenario, RovParams
 from hardware.sim.rov import RovModel
 from hardware.sim.tether import Tether
+from hardware.sim.usv import UsvModel
 from hardware.sim.vehicle import SimVehicle
 
 FloatArray = npt.NDArray[np.float64]
@@ -52,6 +60,13 @@ class PlantSnapshot:
     current_m_s: FloatArray
     thruster_power_w: float
     segment_length_error_max: float  # since the start
+    # the USV carrying the feeder (issue 14); None with a fixed feeder
+    usv_position_m: FloatArray | None = None  # centre on the waterline, z down (= -heave)
+    usv_velocity_m_s: FloatArray | None = None  # over ground, horizontal
+    usv_yaw_rad: float | None = None  # heading from +x (north), clockwise
+    usv_pitch_rad: float | None = None  # bow up positive
+    usv_roll_rad: float | None = None  # starboard down positive
+    usv_tether_force_n: FloatArray | None = None  # the tension at the feeder, on the USV
 
 
 class Plant:
@@ -78,6 +93,16 @@ class Plant:
         self._feeder0 = np.array(s.feeder_position_m, dtype=float)
         self._feeder_vel = np.array(s.feeder_velocity_m_s, dtype=float)
         self._feeder_moves = bool(np.any(self._feeder_vel != 0.0))
+        # the feeder on a USV (issue 14): the USV's feeder point moves node 0
+        self.usv: UsvModel | None = None
+        self._usv_force_n = np.zeros(3)
+        if s.usv is not None:
+            centre = UsvModel.centre_for_feeder(
+                s.usv, (s.feeder_position_m[0], s.feeder_position_m[1])
+            )
+            self.usv = UsvModel(s.usv, centre, depth_m=s.seabed_depth_m)
+            self._feeder0 = self.usv.feeder_point_m()
+        self._feeder_now = self._feeder0.copy()
         self.tether = Tether(
             s.vsystem,
             s.deployed_length_m,
@@ -178,7 +203,20 @@ class Plant:
             self.vehicle.command(self._script[self._script_i].command)
             self._script_i += 1
 
+    def command_usv(self, target: UsvTarget) -> None:
+        """A position target (or hold) for the USV's autopilot; ValueError without a USV."""
+        if self.usv is None:
+            raise ValueError("this scenario has no [usv] (the feeder is fixed)")
+        self.usv.command(target)
+
+    def usv_telemetry(self, seq: int) -> UsvTelemetry | None:
+        return None if self.usv is None else self.usv.telemetry(self.t_s, seq)
+
     def _feeder_position(self, t: float) -> np.ndarray:
+        """The feeder point at time ``t`` of this step: the fixed or constant-velocity
+        feeder, or (with a USV) where the USV's last step left it."""
+        if self.usv is not None:
+            return self._feeder_now
         if not self._feeder_moves:
             return self._feeder0
         p = self._feeder0 + self._feeder_vel * t
@@ -203,7 +241,11 @@ class Plant:
             veh.step(self._vdt, self.pull_vector_n, self._current)
             end1 = veh.attachment_point_m()
         end1[2] = max(end1[2], 0.0)
-        f0 = self._feeder_position(t0)
+        f0 = self._feeder_position(t0).copy()
+        if self.usv is not None:
+            # the USV steps with the tether's tension from the last step, carrying node 0
+            self.usv.step(self._vdt, self._usv_force_n, self._current)
+            self._feeder_now = self.usv.feeder_point_m()
         f1 = self._feeder_position(t0 + self._vdt)
         out = self._out
         self.tether.advance(
@@ -220,6 +262,8 @@ class Plant:
             out,
         )
         self.pull_vector_n = out[0:3].copy()
+        if self.usv is not None:
+            self._usv_force_n = self._feeder_force_n(float(out[3]))
         if self._end_mass_kg > 0.0:
             veh.step(self._vdt, self.pull_vector_n, self._current)
         if out[4] > self._max_err:
@@ -231,6 +275,16 @@ class Plant:
         self._bend = self.tether.bend_rad(self._span_m)
         if self.flex is not None and self._bend is not None:
             self.flex.update(t1, self._bend)
+
+    def _feeder_force_n(self, tension_n: float) -> np.ndarray:
+        """The tether's pull on the feeder (world, N): the first segment's mean tension over
+        the step (a cable cannot push) along node 0 -> node 1."""
+        x = self.tether.x
+        d = x[1] - x[0]
+        ll = float(np.linalg.norm(d))
+        if ll <= 1e-12 or tension_n <= 0.0:
+            return np.zeros(3)
+        return np.asarray(tension_n * d / ll)
 
     # -- outputs ----------------------------------------------------------------------------------
     def flex_sample(self) -> FlexSample | None:
@@ -265,6 +319,7 @@ class Plant:
         b = tt.bodies
         x = tt.positions()
         veh = self.vehicle
+        u = self.usv
         return PlantSnapshot(
             t_s=self.t_s,
             nodes_m=x.copy(),
@@ -285,4 +340,10 @@ class Plant:
             current_m_s=self._current.copy(),
             thruster_power_w=float(veh.thruster_power_w),
             segment_length_error_max=self._max_err,
+            usv_position_m=None if u is None else u.position_m,
+            usv_velocity_m_s=None if u is None else u.velocity_m_s,
+            usv_yaw_rad=None if u is None else float(u.psi_rad),
+            usv_pitch_rad=None if u is None else float(u.pitch_rad),
+            usv_roll_rad=None if u is None else float(u.roll_rad),
+            usv_tether_force_n=None if u is None else self._usv_force_n.copy(),
         )

@@ -24,6 +24,8 @@ from hardware.sim.params import (
     RovParams,
     ScenarioError,
     ScriptedCommand,
+    UsvParams,
+    WaveParams,
     check_number,
     check_vec,
     shown,
@@ -134,6 +136,20 @@ def _build(table: str, cls: type, data: object) -> Any:
         raise ScenarioError(f"[{table}]: {exc}") from exc
 
 
+def _usv(data: object) -> UsvParams:
+    """``[usv]`` (the feeder on a surface vehicle, issue 14) and its ``[usv.waves]``."""
+    if not isinstance(data, dict):
+        raise ScenarioError("[usv]: expected a table")
+    usv = _build("usv", UsvParams, {k: v for k, v in data.items() if k != "waves"})
+    if "waves" in data:
+        waves = _build("usv.waves", WaveParams, data["waves"])
+        try:
+            usv = dataclasses.replace(usv, waves=waves)
+        except ValueError as exc:  # pragma: no cover - the parts were valid on their own
+            raise ScenarioError(f"[usv]: {exc}") from exc
+    return typing.cast(UsvParams, usv)
+
+
 def _command(i: int, entry: object) -> ScriptedCommand:
     key = f"rov_script[{i}]"
     if not isinstance(entry, dict) or "t_s" not in entry:
@@ -186,6 +202,7 @@ _TOP_SCALARS = {
         "kinematic",
         "rov",
         "flex",
+        "usv",
         "rov_script",
         "current_schedule",
     )
@@ -234,6 +251,8 @@ def scenario_from_dict(data: dict[str, Any], base: PlantScenario | None = None) 
                 vs_changes[k] = check_number(f"vsystem.{k}", v)
         elif key in ("motor", "feeder", "kinematic", "rov", "flex"):
             changes[key] = _build(key, _TABLES[key], value)
+        elif key == "usv":
+            changes[key] = _usv(value)
         elif key == "rov_script":
             if not isinstance(value, list):
                 raise ScenarioError("rov_script: expected an array of tables [[rov_script]]")
