@@ -433,8 +433,10 @@ class UsvParams:
     """The simulated USV (:mod:`hardware.sim.usv`): a small twin-hull survey boat carrying the
     feeder. Defaults: of the order of a 2 m, 75 kg catamaran (Maritime Robotics' Otter class,
     as modelled in Fossen's Python Vehicle Simulator: added mass 0.1 m surge, 1.5 m sway,
-    1.7 I_z yaw); drag set so that full thrust (240 N) gives about 3 m/s. Estimates, not a
-    measured vehicle.
+    1.7 I_z yaw); drag set so that full thrust (240 N) gives 3 m/s. Estimates, not a measured
+    vehicle. Open loop the hull keeps a straight course up to
+    ``sqrt(Y_v N_r / (m11 (m22 - m11)))`` = 1.52 m/s (above it the Munk moment turns it, as
+    on many small hulls); the autopilot's heading loop holds it at any speed.
 
     The feeder point is the lever arm (body frame: x forward, y right, z down, from the
     vessel's centre on the waterline) rotated by heading, pitch and roll. At the start the
@@ -451,10 +453,10 @@ class UsvParams:
     # damping: linear + quadratic, on the velocity through the water
     damping_linear_surge_n_s_m: float = 20.0
     damping_quadratic_surge_n_s2_m2: float = 20.0
-    damping_linear_sway_n_s_m: float = 60.0
-    damping_quadratic_sway_n_s2_m2: float = 150.0
-    damping_linear_yaw_n_m_s_rad: float = 50.0
-    damping_quadratic_yaw_n_m_s2_rad2: float = 20.0
+    damping_linear_sway_n_s_m: float = 200.0  # two hulls' lateral resistance
+    damping_quadratic_sway_n_s2_m2: float = 500.0
+    damping_linear_yaw_n_m_s_rad: float = 100.0
+    damping_quadratic_yaw_n_m_s2_rad2: float = 50.0
     # actuation (two fixed propellers: surge force and yaw moment, no sway force)
     thrust_max_forward_n: float = 240.0
     thrust_max_reverse_n: float = 130.0

@@ -24,10 +24,13 @@ tether force and integrates with classical RK4.
 Autopilot (ArduRover-like: go to a point, then loiter): ``transit`` turns towards the target
 (yaw-rate reference ``k_psi e_psi`` bounded by ``r_max``) and drives at
 ``min(U_cruise, k_p d) max(0, cos e_psi)`` (bounded acceleration); inside
-``arrival_radius_m`` it switches to ``station``: the heading is held and the surge speed
-``clamp(k_p e_along, +-U_station)`` drives the along-heading error to zero; beyond
-``hold_radius_m`` it transits back. Speed: drag feed-forward + ``m11 / tau_u`` (P) + integral;
-yaw: drag feed-forward + ``m33 / tau_r`` on the yaw-rate error.
+``arrival_radius_m`` it switches to ``station``: the surge speed
+``clamp(k_p e_along, +-U_station)`` drives the along-heading error to zero, and the heading is
+held, except that beyond half the arrival radius it turns the hull (bow or stern, whichever is
+nearer) towards the target, so that a steady side force (tether, current) ends with the
+vessel pointing into it; beyond ``hold_radius_m`` it transits back. Speed: drag
+feed-forward + ``m11 / tau_u`` (P) + integral; yaw: drag feed-forward + ``m33 / tau_r`` on
+the yaw-rate error.
 
 Waves (long-crested, linear)::
 
@@ -268,6 +271,11 @@ class UsvModel:
             e_psi = _wrap_pi(math.atan2(ey, ex) - psi)
             u_d = min(p.cruise_speed_m_s, p.position_gain_1_s * d) * max(0.0, math.cos(e_psi))
         else:
+            if d > 0.5 * p.arrival_radius_m:
+                # drifted off: align the hull with the offset (bow or stern towards the
+                # target, whichever is nearer), so surge alone can close it
+                b = math.atan2(ey, ex)
+                self._psi_hold = b if math.cos(b - psi) >= 0.0 else _wrap_pi(b + math.pi)
             e_psi = _wrap_pi(self._psi_hold - psi)
             along = ex * math.cos(psi) + ey * math.sin(psi)
             u_d = _clamp(
