@@ -99,3 +99,21 @@ def test_the_wave_seed_decides_the_sea_and_calm_is_exactly_zero() -> None:
     assert series(4) != series(5)
     calm = WaveField(WaveParams())
     assert calm.at(1.0, 2.0, 3.0) == (0.0, 0.0, 0.0) and calm.variance_m2 == 0.0
+
+
+def test_over_many_seeds_the_sea_at_one_instant_has_the_same_variance() -> None:
+    """Random phases: across 400 seeds the elevation at t = 0 has mean 0 and variance
+    (Hs/4)^2 (sampling: the variance within 20 %, the mean within 4 sigma / sqrt(400))."""
+    hs = 1.0
+    eta = np.array(
+        [
+            WaveField(WaveParams(significant_height_m=hs, seed=s)).at(0.0, 0.0, 0.0)[0]
+            for s in range(400)
+        ]
+    )
+    print(
+        f"\nensemble at t = 0: mean {eta.mean():.4f} m, "
+        f"var / (Hs/4)^2 {eta.var() / (hs / 4) ** 2:.3f}"
+    )
+    assert abs(eta.mean()) < 4 * (hs / 4) / math.sqrt(400)
+    assert abs(eta.var() / (hs / 4) ** 2 - 1.0) < 0.2
