@@ -10,8 +10,8 @@ water surface at z = 0 (depth_m = z); yaw positive to the right (clockwise seen 
 ArduSub. The feeder is at the origin, on the surface, by default.
 
 Layering of hardware/sim (imports go one way, down this list): kernels, vehicle -> params ->
-feeder, kinematic, rov, flex, tether -> plant -> rig, calibration; scenario (presets and TOML)
--> params.
+feeder, kinematic, rov, flex, tether, usv -> plant -> rig, calibration; scenario (presets and
+TOML) -> params.
 """
 
 from __future__ import annotations
