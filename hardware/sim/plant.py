@@ -101,7 +101,7 @@ class Plant:
                 s.usv, (s.feeder_position_m[0], s.feeder_position_m[1])
             )
             self.usv = UsvModel(s.usv, centre, depth_m=s.seabed_depth_m)
-            self._feeder0 = self.usv.feeder_point_m()
+            self._feeder0 = self._usv_entry_point()
         self._feeder_now = self._feeder0.copy()
         self.tether = Tether(
             s.vsystem,
@@ -212,6 +212,16 @@ class Plant:
     def usv_telemetry(self, seq: int) -> UsvTelemetry | None:
         return None if self.usv is None else self.usv.telemetry(self.t_s, seq)
 
+    def _usv_entry_point(self) -> np.ndarray:
+        """Node 0 on a USV: its feeder point, the depth clamped at the surface as for the
+        moving feeder below. A wave that lifts the feeder out of the water leaves the cable
+        hanging straight down from it through the air (not modelled: the nodes stay in the
+        water) and entering the water below it."""
+        assert self.usv is not None
+        p = self.usv.feeder_point_m()
+        p[2] = max(p[2], 0.0)
+        return p
+
     def _feeder_position(self, t: float) -> np.ndarray:
         """The feeder point at time ``t`` of this step: the fixed or constant-velocity
         feeder, or (with a USV) where the USV's last step left it."""
@@ -245,7 +255,7 @@ class Plant:
         if self.usv is not None:
             # the USV steps with the tether's tension from the last step, carrying node 0
             self.usv.step(self._vdt, self._usv_force_n, self._current)
-            self._feeder_now = self.usv.feeder_point_m()
+            self._feeder_now = self._usv_entry_point()
         f1 = self._feeder_position(t0 + self._vdt)
         out = self._out
         self.tether.advance(

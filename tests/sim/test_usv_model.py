@@ -9,6 +9,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.optimize import fsolve
 
 from controller.signals import UsvTarget
@@ -287,3 +289,32 @@ def test_the_tether_force_pushes_the_vessel_and_turns_it_through_the_lever_arm()
     m2.command_thrust(0.0, 0.0)
     m2.step(DT, np.array([0.0, 10.0, 0.0]), ZERO)
     assert m2.v_m_s == 0.0 and m2.r_rad_s == 0.0
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    north=st.floats(-60.0, 60.0),
+    east=st.floats(-60.0, 60.0),
+    heading=st.floats(-math.pi, math.pi),
+)
+def test_any_target_is_reached_in_bounded_time_at_a_bounded_speed(
+    north: float, east: float, heading: float
+) -> None:
+    """From rest at any heading to any target within 85 m: the vessel arrives within the
+    straight-line time at cruise speed + 20 s (turning on the spot, ramps, the slow-down),
+    never faster than 1.1 x cruise, and then stays inside the arrival radius (calm water)."""
+    p = UsvParams(heading_rad=heading)
+    m = UsvModel(p, (0.0, 0.0))
+    m.command(UsvTarget(north, east))
+    d0 = math.hypot(north, east)
+    budget = d0 / p.cruise_speed_m_s + 20.0
+    arrived = None
+    for k in range(round((budget + 30.0) / DT)):
+        m.step(DT, ZERO, ZERO)
+        assert math.hypot(*m.velocity_m_s[:2]) <= 1.1 * p.cruise_speed_m_s
+        d = math.hypot(m.x_m - north, m.y_m - east)
+        if arrived is None and d <= p.arrival_radius_m:
+            arrived = (k + 1) * DT
+        if arrived is not None:
+            assert d <= p.arrival_radius_m
+    assert arrived is not None and arrived <= budget

@@ -27,21 +27,29 @@ def _plant(usv: UsvParams | None, seed: int = 0) -> Plant:
     )
 
 
+def _entry(f: np.ndarray) -> np.ndarray:
+    """Where the cable enters the water: the feeder point, or below it on the surface."""
+    return np.array([f[0], f[1], max(f[2], 0.0)])
+
+
 def test_node_0_is_at_the_usvs_feeder_point_every_step() -> None:
+    """Node 0 follows the USV's feeder point; when a crest lifts the feeder out of the water
+    it is on the surface right below it (the cable hangs through the air)."""
     p = _plant(UsvParams(waves=WAVES))
     assert p.usv is not None
-    np.testing.assert_allclose(p.tether.x[0], p.usv.feeder_point_m(), atol=1e-12)
+    np.testing.assert_allclose(p.tether.x[0], _entry(p.usv.feeder_point_m()), atol=1e-12)
     p.command_usv(UsvTarget(3.0, 2.0))
     zs = []
     for _ in range(400):  # 8 s
         p.step(p.scenario.vehicle_dt_s)
         f = p.usv.feeder_point_m()
-        np.testing.assert_allclose(p.tether.x[0], f, atol=1e-12)
+        np.testing.assert_allclose(p.tether.x[0], _entry(f), atol=1e-12)
         snap = p.snapshot()
-        np.testing.assert_allclose(snap.feeder_position_m, f, atol=1e-12)
+        np.testing.assert_allclose(snap.feeder_position_m, _entry(f), atol=1e-12)
         zs.append(f[2])
     assert p.usv.x_m > 1.5  # it moved towards the target, the feeder with it
-    assert max(zs) - min(zs) > 0.1  # and heaved
+    assert max(zs) > 0.1 and min(zs) < -0.1  # heaved: under water and out of it
+    assert p.segment_length_error_max < 1e-3
 
 
 def test_a_still_usv_in_calm_water_is_the_fixed_feeder_bit_for_bit() -> None:
@@ -208,3 +216,25 @@ def test_the_sim_vehicle_driver_gives_the_rovs_north_and_east() -> None:
     pos = p.vehicle.position_m
     assert (tel.north_m, tel.east_m) == (float(pos[0]), float(pos[1]))
     assert tel.north_m is not None and tel.north_m > 4.0  # the step moved it forward (+x)
+
+
+def test_the_dynamic_rov_with_the_feeder_on_a_usv_in_waves_stays_consistent() -> None:
+    """The BlueROV2-like vehicle (the tether's end carries its mass) and the USV moving in
+    1 m waves: node 0 on the feeder point, the segments inextensible to 0.1 % (the feeder
+    lifted out of the water and node 0 left there stretched a short first segment by 70 %
+    before node 0 was put on the surface below it), finite state."""
+    s = section_3_3(
+        vehicle="rov",
+        rov_script=step_script(start_s=1.0, duration_s=8.0),
+        usv=UsvParams(waves=WaveParams(significant_height_m=1.0, peak_period_s=3.0)),
+    )
+    p = Plant(s, np.random.default_rng(0))
+    assert p.usv is not None
+    p.command_usv(UsvTarget(2.0, 1.0))
+    for _ in range(150):  # 15 s
+        p.step(0.1)
+        np.testing.assert_allclose(p.tether.x[0], _entry(p.usv.feeder_point_m()), atol=1e-12)
+        assert np.all(np.isfinite(p.tether.positions()))
+    print(f"\nsegment length error max {p.segment_length_error_max:.2e}")
+    assert p.segment_length_error_max < 1e-3
+    assert p.usv.x_m > 1.0
