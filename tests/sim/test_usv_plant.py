@@ -5,6 +5,7 @@ vehicle drivers."""
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 
@@ -238,3 +239,17 @@ def test_the_dynamic_rov_with_the_feeder_on_a_usv_in_waves_stays_consistent() ->
     print(f"\nsegment length error max {p.segment_length_error_max:.2e}")
     assert p.segment_length_error_max < 1e-3
     assert p.usv.x_m > 1.0
+
+
+def test_a_deep_copy_of_a_plant_with_a_usv_runs_on_identically() -> None:
+    """The runtime warms numba up on a deep copy (app/runtime/factory.py warm_up_plant): the
+    copy's USV and waves are independent of the original and continue bit for bit."""
+    p = _plant(UsvParams(waves=WAVES))
+    p.command_usv(UsvTarget(2.0, 2.0))
+    p.step(1.0)
+    q = copy.deepcopy(p)
+    assert q.usv is not None and q.usv is not p.usv
+    p.step(2.0)
+    q.step(2.0)
+    assert np.array_equal(p.tether.positions(), q.tether.positions())
+    assert (p.usv.x_m, p.usv.heave_m) == (q.usv.x_m, q.usv.heave_m)  # type: ignore[union-attr]
