@@ -225,8 +225,10 @@ class UsvModel:
         for name, value in (("north_m", target.north_m), ("east_m", target.east_m)):
             if isinstance(value, bool) or not isinstance(value, int | float):
                 raise ValueError(f"UsvTarget.{name}: expected a number, got {value!r}")
-            if not math.isfinite(value) or abs(value) > lim:
-                raise ValueError(f"UsvTarget.{name}: must be finite and within {lim:g} m")
+            if not math.isfinite(value):
+                raise ValueError(f"UsvTarget.{name}: must be finite, got {value!r}")
+        if math.hypot(target.north_m, target.east_m) > lim:
+            raise ValueError(f"UsvTarget: must be within {lim:g} m of the origin")
         self.holding = False
         self.target_m = (float(target.north_m), float(target.east_m))
         if self.mode == "thrust":

@@ -199,6 +199,7 @@ def test_hold_keeps_the_position_the_hold_began_at_and_a_second_hold_does_not_mo
         UsvTarget(0.0, math.inf),
         UsvTarget(2001.0, 0.0),
         UsvTarget(0.0, -1e9),
+        UsvTarget(1500.0, -1500.0),  # each within 2 km, the point 2.1 km out
     ],
 )
 def test_a_non_finite_or_out_of_range_target_is_refused_and_changes_nothing(
