@@ -123,6 +123,8 @@ class WaveField:
         beta = p.direction_rad
         self._kx = self.k * math.cos(beta)
         self._ky = self.k * math.sin(beta)
+        self._akx = -self.amplitude_m * self._kx
+        self._aky = -self.amplitude_m * self._ky
         self.calm = bool(p.significant_height_m == 0.0)
 
     @property
@@ -135,13 +137,11 @@ class WaveField:
         if self.calm:
             return 0.0, 0.0, 0.0
         ph = self._kx * x + self._ky * y - self.w * t + self.phase
-        a = self.amplitude_m
-        c = np.cos(ph)
         sn = np.sin(ph)
         return (
-            float(a @ c),
-            float(-(a * self._kx) @ sn),
-            float(-(a * self._ky) @ sn),
+            float(self.amplitude_m @ np.cos(ph)),
+            float(self._akx @ sn),
+            float(self._aky @ sn),
         )
 
 
@@ -177,6 +177,17 @@ class UsvModel:
         self.params = p = params
         self.waves = WaveField(p.waves, depth_m)
         self._lever = np.array([p.lever_arm_x_m, p.lever_arm_y_m, p.lever_arm_z_m])
+        self._coef = (
+            p.m11,
+            p.m22,
+            p.m33,
+            p.damping_linear_surge_n_s_m,
+            p.damping_quadratic_surge_n_s2_m2,
+            p.damping_linear_sway_n_s_m,
+            p.damping_quadratic_sway_n_s2_m2,
+            p.damping_linear_yaw_n_m_s_rad,
+            p.damping_quadratic_yaw_n_m_s2_rad2,
+        )
         # state: world position and heading, body velocity over ground
         self.x_m = float(centre_m[0])
         self.y_m = float(centre_m[1])
@@ -315,28 +326,15 @@ class UsvModel:
         cx: float,
         cy: float,
     ) -> tuple[float, float, float, float, float, float]:
-        p = self.params
+        m11, m22, m33, xu, xuu, yv, yvv, nr, nrr = self._coef
         _, _, psi, u, v, r = s
         c, sn = math.cos(psi), math.sin(psi)
         uc = c * cx + sn * cy
         vc = -sn * cx + c * cy
         ur, vr = u - uc, v - vc
-        m11, m22, m33 = p.m11, p.m22, p.m33
-        dur = (
-            xf
-            + m22 * vr * r
-            - (p.damping_linear_surge_n_s_m + p.damping_quadratic_surge_n_s2_m2 * abs(ur)) * ur
-        ) / m11
-        dvr = (
-            yf
-            - m11 * ur * r
-            - (p.damping_linear_sway_n_s_m + p.damping_quadratic_sway_n_s2_m2 * abs(vr)) * vr
-        ) / m22
-        dr = (
-            nf
-            - (m22 - m11) * ur * vr
-            - (p.damping_linear_yaw_n_m_s_rad + p.damping_quadratic_yaw_n_m_s2_rad2 * abs(r)) * r
-        ) / m33
+        dur = (xf + m22 * vr * r - (xu + xuu * abs(ur)) * ur) / m11
+        dvr = (yf - m11 * ur * r - (yv + yvv * abs(vr)) * vr) / m22
+        dr = (nf - (m22 - m11) * ur * vr - (nr + nrr * abs(r)) * r) / m33
         # the current's body components turn with the vessel: d(u_c, v_c)/dt = (r v_c, -r u_c)
         return (u * c - v * sn, u * sn + v * c, r, dur + r * vc, dvr - r * uc, dr)
 
