@@ -6,6 +6,11 @@ Stepping: the vehicle, the feeder command, the sensor and the coupling run at
 ``vehicle_dt_s / dt_s`` substeps with the ROV attachment moving linearly between the vehicle's
 two poses and returns the mean pull, which the vehicle gets on its next step. Plant time is an
 integer count of vehicle steps (no float drift; bit-identical runs for the same seed).
+
+With a ``[usv]`` (issue 14, docs/usv.md) the feeder rides on :class:`~hardware.sim.usv.UsvModel`:
+each vehicle step the USV steps first (with the tether's tension at the feeder from the last
+step), then node 0 moves from the old to the new point where the cable enters the water (the
+feeder point, its depth clamped at the surface), on the same path as the moving feeder.
 """
 
 from __future__ import annotations
