@@ -42,6 +42,18 @@ configuration") for an annotated example::
     initial_length_m = 10.0    # deployed length when tetherctl starts
     min_length_m = 1.0
     max_length_m = 25.0        # the tether's usable length: payout stops there
+
+    [usv]                      # optional: the feeder rides a USV (ArduRover, boat; issue 14)
+    mavlink = "udpin:0.0.0.0:14551"   # its own link (a second router output), not the ROV's
+    system_id = 2              # the boat's SYSID_THISMAV; needs vehicle.target_system (the ROV)
+    # component_id = 1         # the boat's autopilot
+    # origin_lat_deg = 44.4056 # origin of the local north/east frame (both or neither);
+    # origin_lon_deg = 8.9463  #   default: the boat's HOME_POSITION, else its first fix
+    max_target_distance_m = 200.0  # targets farther than this from the boat are refused
+    heartbeat_timeout_s = 2.0  # older heartbeat: link_ok false, nothing sent
+    position_timeout_s = 1.0   # older position: nothing sent
+    max_speed_m_s = 5.0        # faster (or a jump farther) is a fault, not data
+    # signing_key_file = "usv-signing.key"   # MAVLink 2 signing, as for [vehicle]
 """
 
 from __future__ import annotations
@@ -55,6 +67,7 @@ from typing import Any, Literal
 
 from controller.tomlfile import MAX_TOML_BYTES, TomlFileError, parse_toml
 from hardware import framing
+from hardware.ardurover import MAX_RANGE_M
 from hardware.ardusub import parse_signing_key, validate_url
 
 
@@ -112,12 +125,28 @@ class RigControllerConfig:
 
 
 @dataclass(frozen=True, slots=True)
+class UsvLinkConfig:
+    """The USV carrying the feeder: ArduRover (boat) over MAVLink (hardware.ardurover)."""
+
+    mavlink: str
+    system_id: int
+    component_id: int = 1
+    origin: tuple[float, float] | None = None  # (lat, lon) degrees; None: HOME / first fix
+    max_target_distance_m: float = 200.0
+    heartbeat_timeout_s: float = 2.0
+    position_timeout_s: float = 1.0
+    max_speed_m_s: float = 5.0
+    signing_key: bytes | None = field(default=None, repr=False)
+
+
+@dataclass(frozen=True, slots=True)
 class HardwareConfig:
     feeder: FeederLinkConfig
     vehicle: VehicleLinkConfig
     flex: FlexLinkConfig
     controller: RigControllerConfig
     path: Path | None = None
+    usv: UsvLinkConfig | None = None  # None: a fixed feeder (the default)
 
 
 _BAUDS = (9600, 19200, 38400, 57600, 115200, 230400, 460800, 500000, 921600, 1000000, 2000000)
@@ -288,8 +317,88 @@ def parse_config(data: Mapping[str, Any], base_dir: Path | None = None) -> Hardw
         max_length_m=max_len,
     )
     c.finish()
+    usv = _usv(top, vehicle, base_dir) if top.has("usv") else None
     top.finish()
-    return HardwareConfig(feeder=feeder, vehicle=vehicle, flex=flex, controller=controller)
+    return HardwareConfig(feeder=feeder, vehicle=vehicle, flex=flex, controller=controller, usv=usv)
+
+
+def _listen_port(url: str) -> str:
+    """What a URL binds or owns: ``udpin:0.0.0.0:14550`` -> ``udp:14550``; a serial device
+    its path; "" for links that bind nothing (udpout, tcp client)."""
+    if url.startswith(("udpin:", "udp:")):
+        return "udp:" + url.rpartition(":")[2]
+    if url.startswith("tcpin:"):
+        return "tcp:" + url.rpartition(":")[2]
+    if url.startswith(("serial:", "/dev/")):
+        from hardware.ardusub import normalise_url
+
+        return normalise_url(url)
+    return ""
+
+
+def _usv(top: _Section, vehicle: VehicleLinkConfig, base_dir: Path | None) -> UsvLinkConfig:
+    """The optional ``[usv]`` table: the boat is a second vehicle, never the ROV."""
+    u = _Section("usv", top._get("usv"))
+    url = str(u.string("mavlink", required=True))
+    try:
+        validate_url(url)
+    except ValueError as exc:
+        raise u.err("mavlink", str(exc)) from None
+    owned = _listen_port(url)
+    if url == vehicle.mavlink or (owned and owned == _listen_port(vehicle.mavlink)):
+        raise u.err(
+            "mavlink",
+            f"{url!r} is the ROV's link (vehicle.mavlink = {vehicle.mavlink!r}); the boat needs "
+            "its own (e.g. a second output of the MAVLink router)",
+        )
+    if not u.has("system_id"):
+        raise u.err("system_id", "required (the boat's SYSID_THISMAV)")
+    system_id = int(u.integer("system_id", None, 1, 255) or 0)
+    if system_id == 255:
+        raise u.err("system_id", "255 is the ground station's id, not a boat's")
+    if vehicle.target_system is None:
+        raise ConfigError(
+            "vehicle.target_system: required with [usv] (the ROV's system id: without it the "
+            "ROV driver would take the first autopilot it hears, which may be the boat)"
+        )
+    if system_id == vehicle.target_system:
+        raise u.err(
+            "system_id",
+            f"{system_id} is the ROV's (vehicle.target_system); the boat has its own id",
+        )
+    if vehicle.source_system == system_id:
+        raise u.err(
+            "system_id",
+            f"{system_id} is vehicle.source_system: tetherctl would speak as the boat on the "
+            "ROV's link",
+        )
+    has_lat, has_lon = u.has("origin_lat_deg"), u.has("origin_lon_deg")
+    if has_lat != has_lon:
+        missing = "origin_lon_deg" if has_lat else "origin_lat_deg"
+        raise u.err(missing, "give origin_lat_deg and origin_lon_deg together, or neither")
+    origin: tuple[float, float] | None = None
+    if has_lat:
+        origin = (
+            u.number("origin_lat_deg", 0.0, -89.0, 89.0),
+            u.number("origin_lon_deg", 0.0, -180.0, 180.0),
+        )
+        if origin == (0.0, 0.0):
+            raise u.err("origin_lat_deg", "0, 0 is what an unset position looks like: refused")
+    usv = UsvLinkConfig(
+        mavlink=url,
+        system_id=system_id,
+        component_id=int(u.integer("component_id", 1, 1, 255) or 1),
+        origin=origin,
+        max_target_distance_m=u.number("max_target_distance_m", 200.0, 1.0, MAX_RANGE_M),
+        heartbeat_timeout_s=u.number("heartbeat_timeout_s", 2.0, 0.5, 30.0),
+        position_timeout_s=u.number("position_timeout_s", 1.0, 0.2, 10.0),
+        max_speed_m_s=u.number("max_speed_m_s", 5.0, 0.5, 20.0),
+        signing_key=_signing_key(u, base_dir),
+    )
+    if usv.component_id == 169:
+        raise u.err("component_id", "169 is tetherctl's own (winch) component, not the autopilot")
+    u.finish()
+    return usv
 
 
 MAX_KEY_FILE_BYTES = 4096
@@ -362,7 +471,7 @@ def load_config(path: str | Path, environ: Mapping[str, str] | None = None) -> H
         origin = next((n for k, n in from_env.items() if message.startswith(k)), None)
         suffix = f" (set by ${origin})" if origin else ""
         raise ConfigError(f"{p}: {message}{suffix}") from None
-    return HardwareConfig(cfg.feeder, cfg.vehicle, cfg.flex, cfg.controller, path=p)
+    return HardwareConfig(cfg.feeder, cfg.vehicle, cfg.flex, cfg.controller, path=p, usv=cfg.usv)
 
 
 def read_toml_file(path: Path, error: type[ValueError]) -> dict[str, Any]:

@@ -1,5 +1,6 @@
 """HardwareRig: the real drivers (serial feeder board, ArduSub over MAVLink, flex from either
-source) behind :class:`hardware.interfaces.Rig`, built from a rig configuration file.
+source, and with a ``[usv]`` table the USV as ArduRover over MAVLink) behind
+:class:`hardware.interfaces.Rig`, built from a rig configuration file.
 
 ``build_hardware_rig(config)`` returns the rig. The pure core matched to it (feeder R and N,
 loop rate, initial length, flex calibration) is built by the runtime's factory
@@ -15,11 +16,13 @@ from pathlib import Path
 from typing import Literal
 
 from controller.params import FeederParams
+from hardware.ardurover import ArduRoverUsv
 from hardware.ardusub import ArduSubVehicle, MavlinkFlexSensor
 from hardware.config import HardwareConfig, load_config, load_flex_calibration
 from hardware.feeder_board import SerialFeederBoard
 from hardware.flex_serial import SerialFlexSensor
 from hardware.interfaces import (
+    Driver,
     FeederDriver,
     FlexSensorDriver,
     LinkStatus,
@@ -31,7 +34,8 @@ __all__ = ["HardwareRig", "build_hardware_rig", "feeder_params", "load_flex_cali
 
 
 class HardwareRig:
-    """Three drivers and no physics: ``advance()`` does nothing, the world moves by itself."""
+    """Three drivers (four with a USV) and no physics: ``advance()`` does nothing, the world
+    moves by itself."""
 
     kind: Literal["sim", "hardware"] = "hardware"
 
@@ -56,13 +60,19 @@ class HardwareRig:
         if self._open:
             return
         self.vehicle.open()
+        if self.usv is not None:
+            self.usv.open()
         self.flex.open()
         self.feeder.open()
         self._open = True
 
     def close(self) -> None:
-        """Feeder first: its driver sends a final hold command before releasing the port."""
-        for driver in (self.feeder, self.flex, self.vehicle):
+        """Feeder first: its driver sends a final hold command before releasing the port. The
+        USV's driver stops sending targets: the boat keeps (loiters at) the last one it took."""
+        drivers: list[Driver] = [self.feeder, self.flex, self.vehicle]
+        if self.usv is not None:
+            drivers.append(self.usv)
+        for driver in drivers:
             try:
                 driver.close()
             except Exception:  # closing must go on for the others
@@ -70,11 +80,14 @@ class HardwareRig:
         self._open = False
 
     def links(self) -> dict[str, LinkStatus]:
-        return {
+        links = {
             "feeder": self.feeder.status(),
             "flex": self.flex.status(),
             "vehicle": self.vehicle.status(),
         }
+        if self.usv is not None:
+            links["usv"] = self.usv.status()
+        return links
 
 
 def feeder_params(config: HardwareConfig) -> FeederParams:
@@ -120,4 +133,19 @@ def build_hardware_rig(
         flex = SerialFlexSensor(x.port, baudrate=x.baudrate, adc_max=x.adc_max, clock=clock)
     else:
         flex = MavlinkFlexSensor(vehicle)
-    return HardwareRig(feeder, flex, vehicle)
+    usv: UsvDriver | None = None
+    if cfg.usv is not None:
+        u = cfg.usv
+        usv = ArduRoverUsv(
+            u.mavlink,
+            system_id=u.system_id,
+            component_id=u.component_id,
+            origin=u.origin,
+            max_target_distance_m=u.max_target_distance_m,
+            heartbeat_timeout_s=u.heartbeat_timeout_s,
+            position_timeout_s=u.position_timeout_s,
+            max_speed_m_s=u.max_speed_m_s,
+            signing_key=u.signing_key,
+            clock=clock,
+        )
+    return HardwareRig(feeder, flex, vehicle, usv)
