@@ -15,9 +15,9 @@ Positions are on the same local flat earth as the driver (hardware.ardurover), f
 ``home`` (lat, lon).
 
 Test hooks: ``silent`` (sends nothing), ``heartbeat_paused``, ``mode`` (custom_mode),
-``armed``, ``glitch`` (the next fix offset by (north, east) metres, once), ``hdg_unknown``,
-``send_home_on_request``, ``received`` (every message heard, with its source ids) and
-``accepted`` (the targets it took, as (north, east) metres from home).
+``armed``, ``push`` (a gust moves the boat), ``glitch`` (the next fix offset by (north, east)
+metres, once), ``hdg_unknown``, ``send_home_on_request``, ``received`` (every message heard,
+with its source ids) and ``accepted`` (the targets it took, as (north, east) metres from home).
 """
 
 from __future__ import annotations
@@ -120,6 +120,12 @@ class FakeArduRover:
     def position(self) -> tuple[float, float]:
         with self._lock:
             return self.north_m, self.east_m
+
+    def push(self, north_m: float, east_m: float) -> None:
+        """Displace the boat (a gust, a wake): it goes back to its target by itself."""
+        with self._lock:
+            self.north_m += north_m
+            self.east_m += east_m
 
     def received_of(self, mtype: str) -> list[Received]:
         with self._lock:

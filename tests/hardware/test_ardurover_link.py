@@ -406,6 +406,19 @@ def test_hold_is_a_target_at_the_boat_s_position_when_the_hold_began(
     assert all(a == held for a in fake.accepted[n0:])
     wait_until(lambda: fake.velocity_m_s == (0.0, 0.0), what="the boat stopped")
     assert fake.position() == pytest.approx(held, abs=1e-6)
+    # a gust pushes the boat 3 m east: the hold point stays where the hold began
+    fake.push(0.0, 3.0)
+    command_until(
+        drv,
+        hold,
+        lambda: (t := drv.read()) is not None and t.east_m > held[1] + 2.5,
+        timeout_s=3.0,
+    )
+    for _ in range(40):
+        drv.command(hold)
+        time.sleep(0.04)
+    assert all(a == held for a in fake.accepted[n0:])
+    assert fake.position() == pytest.approx(held, abs=1e-6)
 
 
 def test_nan_and_too_far_targets_are_refused_and_nothing_is_sent(
