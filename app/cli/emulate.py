@@ -1,12 +1,15 @@
-"""`tetherctl emulate`: device emulators on real links (a pty feeder board, a fake ArduSub).
+"""`tetherctl emulate`: device emulators on real links (a pty feeder board, a fake ArduSub, a
+fake ArduRover boat).
 
     tetherctl emulate feeder --pty [--link /tmp/ttyFEEDER]
     tetherctl emulate rov --mavlink udpout:127.0.0.1:14550 [--trajectory linear]
     tetherctl emulate rig --pty --link /tmp/ttyFEEDER --mavlink udpout:127.0.0.1:14550
+    tetherctl emulate usv --mavlink udpout:127.0.0.1:14551 [--usv-system-id 2]
 
 ``feeder`` and ``rov`` alone run their own small models (motor + encoder; kinematic ROV);
 ``rig`` runs both on one simulated plant when hardware.sim is available, so the flex sensor
-sees the cable the feeder pays out. Runs until Ctrl-C (or ``--duration``).
+sees the cable the feeder pays out. ``usv`` runs the fake boat (hardware.emulators.fake_ardurover)
+on its own link. Runs until Ctrl-C (or ``--duration``).
 """
 
 from __future__ import annotations
@@ -21,12 +24,12 @@ from typing import Any
 
 from app.cli.common import UsageError, add_command
 
-HELP = "device emulators on real links: pty board, fake ArduSub"
+HELP = "device emulators on real links: pty board, fake ArduSub, fake ArduRover boat"
 
 
 def add_parser(subparsers: Any) -> None:
     parser = add_command(subparsers, "emulate", HELP, run)
-    parser.add_argument("device", choices=("feeder", "rov", "rig"), help="what to emulate")
+    parser.add_argument("device", choices=("feeder", "rov", "rig", "usv"), help="what to emulate")
     parser.add_argument("--pty", action="store_true", help="feeder board on a pseudo-terminal")
     parser.add_argument("--link", type=Path, help="stable symlink to the pty (like udev by-id)")
     parser.add_argument("--mavlink", help="fake vehicle's MAVLink URL (udpout:HOST:PORT, ...)")
@@ -42,6 +45,7 @@ def add_parser(subparsers: Any) -> None:
     )
     parser.add_argument("--truth-csv", type=Path, help="log the plant's true gap (rig only)")
     parser.add_argument("--vehicle-rate-hz", type=float, default=25.0, help="MAVLink stream rate")
+    parser.add_argument("--usv-system-id", type=int, default=2, help="the fake boat's system id")
 
 
 def _check(args: argparse.Namespace) -> None:
@@ -55,7 +59,7 @@ def _check(args: argparse.Namespace) -> None:
         raise UsageError(f"--rate-hz: must be in {lo}..{hi}, got {args.rate_hz}")
     if args.device in ("feeder", "rig") and not args.pty:
         raise UsageError("--pty: the feeder board emulator needs --pty")
-    if args.device in ("rov", "rig"):
+    if args.device in ("rov", "rig", "usv"):
         if not args.mavlink:
             raise UsageError("--mavlink: a URL is required, e.g. udpout:127.0.0.1:14550")
         from hardware.ardusub import validate_url
@@ -70,6 +74,8 @@ def _check(args: argparse.Namespace) -> None:
         raise UsageError("--start-on-signal: needs --trajectory")
     if args.truth_csv is not None and args.device != "rig":
         raise UsageError("--truth-csv: only with `emulate rig` (the simulated plant)")
+    if args.device == "usv" and not 1 <= args.usv_system_id <= 254:
+        raise UsageError(f"--usv-system-id: must be in 1..254, got {args.usv_system_id}")
     if args.duration is not None and not args.duration > 0:
         raise UsageError(f"--duration: must be > 0, got {args.duration}")
     if args.trajectory is not None:
@@ -88,6 +94,32 @@ def _schedule(name: str | None) -> Any:
     return TRAJECTORIES[name].command_at
 
 
+def _wait(stop: threading.Event, duration: float | None) -> None:
+    deadline = None if duration is None else time.monotonic() + duration
+    while not stop.is_set():
+        if deadline is not None and time.monotonic() >= deadline:
+            break
+        stop.wait(0.2)
+
+
+def _run_usv(args: argparse.Namespace, stop: threading.Event) -> int:
+    from hardware.emulators.fake_ardurover import FakeArduRover
+
+    boat = FakeArduRover(args.mavlink, system_id=args.usv_system_id).start()
+    try:
+        lat, lon = boat.home
+        print(
+            f"fake ArduRover boat (system {args.usv_system_id}, GUIDED) on {args.mavlink}",
+            flush=True,
+        )
+        print(f"home {lat:.7f},{lon:.7f}; Ctrl-C to stop", flush=True)
+        _wait(stop, args.duration)
+    finally:
+        boat.stop()
+    print("emulators stopped", file=sys.stderr)
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     _check(args)
     from hardware.emulators.world import build_emulators
@@ -95,6 +127,8 @@ def run(args: argparse.Namespace) -> int:
     stop = threading.Event()
     signal.signal(signal.SIGINT, lambda *_: stop.set())
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    if args.device == "usv":
+        return _run_usv(args, stop)
     schedule = _schedule(args.trajectory)
     emus = build_emulators(
         feeder=args.device in ("feeder", "rig"),
@@ -135,11 +169,7 @@ def run(args: argparse.Namespace) -> int:
                 f"max_line_speed_m_s={sc.feeder.max_line_speed_m_s}",
                 flush=True,
             )
-        deadline = None if args.duration is None else time.monotonic() + args.duration
-        while not stop.is_set():
-            if deadline is not None and time.monotonic() >= deadline:
-                break
-            stop.wait(0.2)
+        _wait(stop, args.duration)
     finally:
         emus.stop()
     print("emulators stopped", file=sys.stderr)
