@@ -576,3 +576,50 @@ def test_tetherctl_speaks_as_the_boat_s_winch_component(
     # at detection it asked for the boat's position stream and home
     commands = {round(r.fields["param1"]) for r in fake.received_of("COMMAND_LONG")}
     assert {33, 242} <= commands
+
+
+def test_a_single_gnss_glitch_never_becomes_the_boat_s_position(
+    boat: tuple[ArduRoverUsv, FakeArduRover],
+) -> None:
+    drv, fake = boat
+    seen: list[float] = []
+    fake.glitch = (40.0, 0.0)  # one fix 40 m north of the boat, at 10 Hz: 400 m/s
+    deadline = time.monotonic() + 1.0
+    while time.monotonic() < deadline:
+        tel = drv.read()
+        assert tel is not None
+        seen.append(tel.north_m)
+        time.sleep(0.005)
+    assert drv.rejected.get("global_position_int.jump", 0) == 1
+    assert max(seen) == pytest.approx(2.0, abs=0.02)
+
+
+def test_the_boat_lost_and_back_on_another_link_is_followed() -> None:
+    port = free_udp_port()
+    drv = ArduRoverUsv(
+        f"udpin:127.0.0.1:{port}", system_id=BOAT, heartbeat_timeout_s=1.5, home_wait_s=0.5
+    )
+    drv.open()
+    first = FakeArduRover(f"udpout:127.0.0.1:{port}", system_id=BOAT).start()
+    try:
+        wait_until(lambda: drv.read() is not None, timeout_s=10.0, what="first link")
+        second = FakeArduRover(f"udpout:127.0.0.1:{port}", system_id=BOAT, start_m=(1.0, 0.0))
+        second.start()  # the same boat on a second address (another radio): not believed
+        try:
+            time.sleep(1.2)
+            assert drv.rejected.get("foreign_link", 0) > 0 and drv.relocks == 0
+            tel = drv.read()
+            assert tel is not None and tel.north_m == pytest.approx(0.0, abs=0.02)
+            first.silent = True  # the first radio dies: after the timeout, the second is followed
+            wait_until(lambda: drv.relocks == 1, timeout_s=5.0, what="relock")
+
+            def at_second() -> bool:
+                t = drv.read()
+                return t is not None and t.link_ok and abs(t.north_m - 1.0) < 0.02
+
+            wait_until(at_second, timeout_s=5.0, what="the second link's position")
+        finally:
+            second.stop()
+    finally:
+        first.stop()
+        drv.close()
