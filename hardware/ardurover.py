@@ -19,11 +19,10 @@ Read (validated; NaN, out-of-range values and position jumps are faults, counted
   clockwise; 65535 = unknown, then ``ATTITUDE.yaw``);
 - ``HOME_POSITION``: the origin when none is configured (requested at detection).
 
-The origin of the local frame is, in order: the configured ``origin`` (lat, lon) -- use it on
-the water, it must be the origin of the ROV's local position too --; else ``HOME_POSITION`` if it
-arrives within ``home_wait_s`` of the first fix; else the boat's position ``home_wait_s`` after
-its first fix. Once set it never moves
-while the driver lives.
+The origin of the local frame is, in order: the configured ``origin`` (lat, lon), which is the
+one to use on the water and must also be the origin of the ROV's local position; else
+``HOME_POSITION`` if it arrives within ``home_wait_s`` of the first fix; else the boat's
+position ``home_wait_s`` after its first fix. Once set it never moves while the driver lives.
 
 Commanded: ``SET_POSITION_TARGET_GLOBAL_INT`` addressed to (system_id, component_id), frame
 ``MAV_FRAME_GLOBAL_RELATIVE_ALT_INT``, type_mask ``POSITION_ONLY_TYPE_MASK`` (0x0DFC: x and y
