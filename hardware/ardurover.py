@@ -258,6 +258,7 @@ class ArduRoverUsv:
         self.ignored_vehicles: set[tuple[int, int, int]] = set()  # (system, component, type)
         self.reconnects = 0
         self.relocks = 0
+        self.relocations = 0  # position jumps believed after JUMP_CONFIRM agreeing fixes
 
     # --- UsvDriver
 
@@ -627,14 +628,15 @@ class ArduRoverUsv:
         if last is None or self._consistent(last, fix):
             self._jump_run.clear()
             return True
-        self._reject("global_position_int.jump")
         if self._jump_run and self._consistent(self._jump_run[-1], fix):
             self._jump_run.append(fix)
         else:
             self._jump_run = [fix]
         if len(self._jump_run) >= JUMP_CONFIRM:
             self._jump_run.clear()
+            self.relocations += 1
             return True
+        self._reject("global_position_int.jump")
         return False
 
     def _send_periodic(self, conn: Any, now: float) -> None:

@@ -255,9 +255,10 @@ def test_implausible_values_are_faults_not_data(
             wait_until(lambda i=i: drv.rejected["global_position_int.jump"] == i)  # type: ignore[misc]
             assert drv.read() == good
     settle(drv, good.seq, "the jump believed")
+    assert drv.rejected["global_position_int.jump"] == 4 and drv.relocations == 1
     tel = drv.read()
     assert tel is not None and tel.north_m == pytest.approx(good.north_m + 100.0, abs=0.05)
-    assert drv.status().frames_bad == sum(drv.rejected.values()) >= 11
+    assert drv.status().frames_bad == sum(drv.rejected.values()) == 11
 
 
 def test_origin_from_home_position_else_the_first_fix() -> None:
