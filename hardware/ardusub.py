@@ -10,7 +10,9 @@ Read (validated; NaN/inf/out-of-range values are dropped and counted):
 turning right), ``VFR_HUD`` (depth = -alt, climb, groundspeed), ``SCALED_PRESSURE2`` (depth from the
 external pressure sensor when VFR_HUD is absent), ``LOCAL_POSITION_NED`` (surge speed = horizontal
 velocity projected on the heading), ``MANUAL_CONTROL`` / ``RC_CHANNELS`` / ``SERVO_OUTPUT_RAW``
-(forward thrust command), ``NAMED_VALUE_FLOAT "FLEX"`` (flex sensor counts forwarded by the
+(forward thrust command), ``GLOBAL_POSITION_INT`` (the ROV's north/east in the local frame of
+``origin``, when one is given: the USV's frame, so ``usv_follow`` compares positions in one
+frame; issue 14), ``NAMED_VALUE_FLOAT "FLEX"`` (flex sensor counts forwarded by the
 companion computer, hardware/companion/flex_forwarder.py).
 
 Published, as a component of the detected vehicle (its system id, component 169):
@@ -39,6 +41,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from controller.signals import FlexSample, SpeedSource, TetherStatus, VehicleTelemetry
+from hardware.geo import MAX_RANGE_M, local_from_global
 from hardware.interfaces import LinkState, LinkStatus
 
 MAV_COMP_ID_WINCH = 169
@@ -193,6 +196,7 @@ class ArduSubVehicle:
         servo_surge_weights: Sequence[float] | None = None,
         publish_hz: float = 5.0,
         signing_key: bytes | None = None,
+        origin: Callable[[], tuple[float, float] | None] | None = None,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
         validate_url(url)
@@ -230,6 +234,8 @@ class ArduSubVehicle:
         self.servo_surge_weights = tuple(servo_surge_weights) if servo_surge_weights else None
         self.publish_period_s = 1.0 / publish_hz
         self._signing_key = signing_key  # never logged, never in a status or repr
+        # the (lat, lon) of the local frame's origin, or None while unknown (the USV driver's)
+        self.origin = origin
         self.clock = clock
         self._lock = threading.Lock()
         self._stop = threading.Event()
@@ -371,6 +377,13 @@ class ArduSubVehicle:
             speed = math.copysign(self.full_thrust_speed_m_s * math.sqrt(abs(thrust)), thrust)
             source = SpeedSource.THRUST_ESTIMATE
         flex = self._flex
+        north = east = None
+        lat, lon = self._fresh("lat_deg", now), self._fresh("lon_deg", now)
+        origin = self.origin() if self.origin is not None else None
+        if lat is not None and lon is not None and origin is not None:
+            north, east = local_from_global(lat, lon, origin)
+            if math.hypot(north, east) > MAX_RANGE_M:  # beyond the flat earth's validity
+                north = east = None
         return VehicleTelemetry(
             t_s=self._t_s if self._t_s is not None else now,
             seq=self._seq,
@@ -384,6 +397,8 @@ class ArduSubVehicle:
             flex_counts=(
                 flex.counts if flex is not None and now - flex.t_s <= self.value_timeout_s else None
             ),
+            north_m=north,
+            east_m=east,
         )
 
     # --- I/O thread
@@ -609,6 +624,15 @@ class ArduSubVehicle:
                 accepted = True
             if z is not None:
                 self._set("depth_local", z, now)
+        elif mtype == "GLOBAL_POSITION_INT":
+            lat = self._check("global_position_int.lat", msg.lat / 1e7, -90.0, 90.0)
+            lon = self._check("global_position_int.lon", msg.lon / 1e7, -180.0, 180.0)
+            if lat is not None and lon is not None and (msg.lat, msg.lon) != (0, 0):
+                self._set("lat_deg", lat, now)
+                self._set("lon_deg", lon, now)
+                accepted = True
+            elif (msg.lat, msg.lon) == (0, 0):
+                self._reject("global_position_int.no_fix")
         elif mtype == "RC_CHANNELS":
             ch5 = msg.chan5_raw  # ArduSub RC input 5 = forward (1100..1900 us, 1500 neutral)
             if msg.chancount >= 5 and 900 <= ch5 <= 2100:

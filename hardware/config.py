@@ -67,8 +67,8 @@ from typing import Any, Literal
 
 from controller.tomlfile import MAX_TOML_BYTES, TomlFileError, parse_toml
 from hardware import framing
-from hardware.ardurover import MAX_RANGE_M
 from hardware.ardusub import parse_signing_key, validate_url
+from hardware.geo import MAX_RANGE_M
 
 
 class ConfigError(ValueError):

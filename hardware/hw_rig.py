@@ -115,25 +115,7 @@ def build_hardware_rig(
         rate_hz=f.report_hz,
         clock=clock,
     )
-    vehicle = ArduSubVehicle(
-        v.mavlink,
-        target_system=v.target_system,
-        target_component=v.target_component,
-        source_system=v.source_system,
-        heartbeat_timeout_s=v.heartbeat_timeout_s,
-        full_thrust_speed_m_s=v.full_thrust_speed_m_s,
-        flex_adc_max=x.adc_max,
-        servo_surge_weights=v.servo_surge_weights,
-        signing_key=v.signing_key,
-        clock=clock,
-    )
-    flex: FlexSensorDriver
-    if x.source == "serial":
-        assert x.port is not None  # checked by the config
-        flex = SerialFlexSensor(x.port, baudrate=x.baudrate, adc_max=x.adc_max, clock=clock)
-    else:
-        flex = MavlinkFlexSensor(vehicle)
-    usv: UsvDriver | None = None
+    usv: ArduRoverUsv | None = None
     if cfg.usv is not None:
         u = cfg.usv
         usv = ArduRoverUsv(
@@ -148,4 +130,24 @@ def build_hardware_rig(
             signing_key=u.signing_key,
             clock=clock,
         )
+    vehicle = ArduSubVehicle(
+        v.mavlink,
+        target_system=v.target_system,
+        target_component=v.target_component,
+        source_system=v.source_system,
+        heartbeat_timeout_s=v.heartbeat_timeout_s,
+        full_thrust_speed_m_s=v.full_thrust_speed_m_s,
+        flex_adc_max=x.adc_max,
+        servo_surge_weights=v.servo_surge_weights,
+        signing_key=v.signing_key,
+        # the ROV's position in the USV's local frame (one origin for both; issue 14)
+        origin=usv.origin_now if usv is not None else None,
+        clock=clock,
+    )
+    flex: FlexSensorDriver
+    if x.source == "serial":
+        assert x.port is not None  # checked by the config
+        flex = SerialFlexSensor(x.port, baudrate=x.baudrate, adc_max=x.adc_max, clock=clock)
+    else:
+        flex = MavlinkFlexSensor(vehicle)
     return HardwareRig(feeder, flex, vehicle, usv)

@@ -408,6 +408,8 @@ class Runtime:
             "flex": rig.flex.status(),
             "vehicle": rig.vehicle.status(),
         }
+        if rig.usv is not None:  # the USV carrying the feeder (issue 14)
+            links["usv"] = rig.usv.status()
         for name, status in links.items():
             state = str(status.state)
             before = self._link_states.get(name)

@@ -34,18 +34,15 @@ from hardware.ardurover import (
     MAV_TYPE_SURFACE_BOAT,
     MSG_ID_HOME_POSITION,
     ROVER_GUIDED,
-    check_origin,
-    global_from_local,
-    local_from_global,
 )
 from hardware.ardusub import check_signing_key, load_mavutil
 from hardware.emulators.fake_ardusub import Received
 from hardware.emulators.worker import Worker
+from hardware.geo import DEFAULT_HOME, check_origin, global_from_local, local_from_global
 
 MAV_COMP_ID_AUTOPILOT1 = 1
 POS_IGNORE = 0b111  # POSITION_TARGET_TYPEMASK x, y, z ignore bits
 GLOBAL_FRAMES = (0, 3, 5, 6, 10, 11)  # MAV_FRAME_GLOBAL*, as ArduRover accepts
-DEFAULT_HOME = (44.4056, 8.9463)  # a harbour (Genoa); any point works
 
 
 class FakeArduRover:

@@ -2,7 +2,8 @@
 
 It announces itself as ArduSub does (HEARTBEAT type MAV_TYPE_SUBMARINE, autopilot
 MAV_AUTOPILOT_ARDUPILOTMEGA, system 1 / component 1) and streams ATTITUDE, VFR_HUD,
-LOCAL_POSITION_NED, SCALED_PRESSURE2, RC_CHANNELS and the companion computer's
+LOCAL_POSITION_NED, GLOBAL_POSITION_INT (``home`` + the ROV's north/east), SCALED_PRESSURE2,
+RC_CHANNELS and the companion computer's
 NAMED_VALUE_FLOAT "FLEX" (component 191, MAV_COMP_ID_ONBOARD_COMPUTER). Behind it sits a vehicle
 backend: the simulated plant's ROV and flex sensor (:class:`PlantVehicleBackend`) or a small
 kinematic model of its own driven by a paper trajectory (:class:`KinematicRov`).
@@ -11,8 +12,8 @@ With ``signing_key`` (32 bytes) it signs every packet and accepts only packets s
 (``rejected`` counts the others), as ArduSub does once a key is set.
 
 Test hooks: ``heartbeat_paused``, ``silent``, ``flex_paused``, ``nan_messages`` (send NaN in
-those messages), ``send_local_position`` (no DVL), and ``received`` (every message tetherctl
-sent, with its source system/component).
+those messages), ``send_local_position`` (no DVL), ``send_global_position`` (no positioning),
+and ``received`` (every message tetherctl sent, with its source system/component).
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from typing import Any, Protocol
 from controller.signals import FlexSample, RovSetpoint, RovThrust, SpeedSource, VehicleTelemetry
 from hardware.ardusub import check_signing_key, load_mavutil
 from hardware.emulators.worker import Worker
+from hardware.geo import DEFAULT_HOME, global_from_local
 
 MAV_TYPE_SUBMARINE = 12
 MAV_AUTOPILOT_ARDUPILOTMEGA = 3
@@ -144,9 +146,11 @@ class FakeArduSub:
         surface_pressure_hpa: float = 1013.25,
         water_density_kg_m3: float = 1000.0,
         signing_key: bytes | None = None,
+        home: tuple[float, float] = DEFAULT_HOME,
     ) -> None:
         check_signing_key(signing_key)
         self.url = url
+        self.home = home  # GLOBAL_POSITION_INT = home + the ROV's local north/east
         self._signing_key = signing_key
         self.backend: VehicleBackend = backend or KinematicRov()
         self.system_id = system_id
@@ -157,6 +161,7 @@ class FakeArduSub:
         self.heartbeat_paused = False
         self.silent = False
         self.send_local_position = True
+        self.send_global_position = True
         self.flex_paused = False  # the companion computer stops forwarding FLEX
         self.nan_messages: set[str] = set()
         self.armed = True
@@ -283,6 +288,24 @@ class FakeArduSub:
                 self._v("LOCAL_POSITION_NED", vx),
                 self._v("LOCAL_POSITION_NED", vy),
                 0.0,
+            )
+        if self.send_global_position:
+            # the backend's position when it knows one (the plant), else dead reckoning
+            north = tel.north_m if tel.north_m is not None else self._x
+            east = tel.east_m if tel.east_m is not None else self._y
+            lat, lon = global_from_local(north, east, self.home)
+            # integers on the wire: a broken fix is 0/0 ("no fix"), never NaN
+            broken = "GLOBAL_POSITION_INT" in self.nan_messages
+            mav.global_position_int_send(
+                boot_ms,
+                0 if broken else round(lat * 1e7),
+                0 if broken else round(lon * 1e7),
+                round(-depth * 1000.0),
+                round(-depth * 1000.0),
+                round(vx * 100.0),
+                round(vy * 100.0),
+                0,
+                heading * 100,
             )
         press = self.surface_pressure_hpa + depth * self.water_density_kg_m3 * 9.81 / 100.0
         mav.scaled_pressure2_send(boot_ms, self._v("SCALED_PRESSURE2", press), 0.0, 1500)

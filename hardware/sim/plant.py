@@ -15,6 +15,7 @@ feeder point, its depth clamped at the surface), on the same path as the moving 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -305,9 +306,16 @@ class Plant:
     def flex_sample(self) -> FlexSample | None:
         return None if self.flex is None else self.flex.sample()
 
-    def vehicle_telemetry(self) -> VehicleTelemetry:
-        self._telemetry_seq += 1
-        return self.vehicle.telemetry(self.t_s, self._telemetry_seq)
+    def vehicle_telemetry(self, seq: int | None = None) -> VehicleTelemetry:
+        """The ROV's telemetry now, with its position in the local frame (north = plant x,
+        east = plant y; hardware/sim/rig.py); ``seq`` defaults to the plant's own count."""
+        if seq is None:
+            self._telemetry_seq += 1
+            seq = self._telemetry_seq
+        pos = self.vehicle.position_m
+        return dataclasses.replace(
+            self.vehicle.telemetry(self.t_s, seq), north_m=float(pos[0]), east_m=float(pos[1])
+        )
 
     @property
     def true_gap_m(self) -> float | None:

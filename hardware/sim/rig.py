@@ -10,7 +10,6 @@ plant's yaw (positive clockwise from +x) is the heading from north.
 
 from __future__ import annotations
 
-import dataclasses
 from typing import Literal
 
 import numpy as np
@@ -98,11 +97,7 @@ class SimVehicleDriver(_SimDriver):
         t = self._plant.t_s
         if self._last is None or self._last.t_s != t:
             self._frames += 1
-            veh = self._plant.vehicle
-            pos = veh.position_m
-            self._last = dataclasses.replace(
-                veh.telemetry(t, self._frames), north_m=float(pos[0]), east_m=float(pos[1])
-            )
+            self._last = self._plant.vehicle_telemetry(self._frames)
         return self._last
 
     def publish(self, status: TetherStatus) -> None:

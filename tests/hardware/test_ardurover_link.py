@@ -13,15 +13,13 @@ import pytest
 
 from controller.signals import UsvTarget
 from hardware.ardurover import (
-    EARTH_RADIUS_M,
     MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
     POSITION_ONLY_TYPE_MASK,
     ArduRoverUsv,
-    global_from_local,
-    local_from_global,
 )
 from hardware.ardusub import MAV_COMP_ID_WINCH, MAV_TYPE_GCS, MAV_TYPE_WINCH, load_mavutil
 from hardware.emulators.fake_ardurover import DEFAULT_HOME, FakeArduRover
+from hardware.geo import EARTH_RADIUS_M, global_from_local, local_from_global
 from hardware.interfaces import LinkState, UsvDriver
 from tests.hardware.conftest import free_udp_port, wait_until
 

@@ -462,3 +462,46 @@ def test_each_datagram_is_parsed_on_its_own() -> None:
         other.close()
         vehicle.close()
         drv.close()
+
+
+def test_the_rov_position_is_in_the_usv_frame() -> None:
+    """GLOBAL_POSITION_INT -> north/east of the origin the USV driver gives (one frame for
+    usv_follow, issue 14): an offset of (1e-4, 2e-4) degrees at (45, 10) is the analytic
+    (11.131885, 15.742862) m; no origin yet or a 0/0 fix -> no position."""
+    port = free_udp_port()
+    clock = ManualClock()
+    origin: list[tuple[float, float] | None] = [None]
+    drv = ArduSubVehicle(f"udpin:127.0.0.1:{port}", clock=clock, origin=lambda: origin[0])
+    drv.open()
+    s = Sender(port)
+    try:
+        detected(drv, s)
+        s.mav.global_position_int_send(0, 450001000, 100002000, 0, -2000, 0, 0, 0, 0)
+        s.mav.attitude_send(0, 0.0, 0.0, 0.1, 0.0, 0.0, 0.0)
+        wait_until(lambda: (t := drv.read()) is not None and t.yaw_rad is not None)
+        tel = drv.read()
+        assert tel is not None and tel.north_m is None and tel.east_m is None  # no origin yet
+        origin[0] = (45.0, 10.0)
+        tel = drv.read()
+        assert tel is not None
+        assert tel.north_m == pytest.approx(11.131885, abs=1e-5)
+        assert tel.east_m == pytest.approx(15.742862, abs=1e-5)
+        # "no fix" (0, 0) is refused, counted, and the old fix ages out
+        clock.t_s += 1.5
+        s.heartbeat()
+        s.mav.global_position_int_send(0, 0, 0, 0, 0, 0, 0, 0, 0)
+        wait_until(lambda: drv.rejected.get("global_position_int.no_fix", 0) > 0)
+        tel = drv.read()
+        assert tel is not None and tel.north_m is None
+        # 6 km from the origin: beyond the flat earth's 5 km, no position
+        n0 = drv.messages_ok
+        s.mav.global_position_int_send(0, 450540000, 100000000, 0, 0, 0, 0, 0, 0)
+        wait_until(lambda: drv.messages_ok > n0)  # this fix was accepted as data ...
+        assert drv.read().north_m is None  # type: ignore[union-attr]  # ... but not as a position
+        n0 = drv.messages_ok
+        s.mav.global_position_int_send(0, 450000000, 100000000, 0, 0, 0, 0, 0, 0)
+        wait_until(lambda: drv.messages_ok > n0)
+        assert drv.read().north_m == pytest.approx(0.0, abs=1e-6)  # type: ignore[union-attr]
+    finally:
+        s.close()
+        drv.close()
