@@ -99,7 +99,7 @@ from controller.signals import (
     UsvTelemetry,
     VehicleTelemetry,
 )
-from controller.usv import NO_USV, UsvDecision, UsvFollower, UsvState, usv_speed_towards_rov_m_s
+from controller.usv import NO_USV, UsvDecision, UsvFollower, UsvState, closing_speed_m_s
 
 __all__ = [
     "FeederController",
@@ -200,8 +200,8 @@ class Measurements:
     depth_m: float | None
     supply_voltage_v: float | None = None  # of the newest feeder sample, when fresh
     brake_engaged: bool = False  # the board reports its brake engaged (fresh sample)
-    # the USV's speed towards the ROV (fresh USV and ROV positions only): the slack it makes
-    usv_towards_rov_m_s: float | None = None
+    # how fast the USV and the ROV close in (fresh positions only): the slack it makes
+    usv_closing_m_s: float | None = None
     usv: UsvTelemetry | None = None  # the newest USV sample, as received (usv_follow judges it)
     vehicle: VehicleTelemetry | None = None  # the newest vehicle sample, as received
 
@@ -448,9 +448,9 @@ class FeederController:
         rov_cmd = _finite_or_none(fresh_veh.speed_command_m_s) if fresh_veh is not None else None
         length = self._feeder.length
         usv = inputs.usv
-        towards = None
+        closing = None
         if usv is not None and fresh_veh is not None and not self._usv.stale(t, usv, fresh_veh):
-            towards = _finite_or_none(usv_speed_towards_rov_m_s(usv, fresh_veh))
+            closing = _finite_or_none(closing_speed_m_s(usv, fresh_veh))
         return Measurements(
             t_s=t,
             dt_s=dt,
@@ -480,7 +480,7 @@ class FeederController:
                 _finite_or_none(fb.supply_voltage_v) if fb is not None and feeder_fresh else None
             ),
             brake_engaged=bool(fb.brake_engaged) if fb is not None and feeder_fresh else False,
-            usv_towards_rov_m_s=towards,
+            usv_closing_m_s=closing,
             usv=usv,
             vehicle=veh,
         )
@@ -895,9 +895,9 @@ class FeederController:
         if mode == Mode.GAP and gap is not None:
             gc = self._cfg.gap
             still = rov_speed is not None and abs(rov_speed) < gc.still_speed_m_s
-            # the USV closing in on the ROV slackens the tether at its speed: haul that in
-            towards = m.usv_towards_rov_m_s
-            usv_ff = self._cfg.usv.feedforward * towards if towards is not None else 0.0
+            # the USV and the ROV closing in slacken the tether at that speed: haul it in
+            closing = m.usv_closing_m_s
+            usv_ff = self._cfg.usv.feedforward * closing if closing is not None else 0.0
             return (
                 gap_speed_m_s(
                     gap,

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 from controller.config import UsvFollowConfig
 from controller.signals import UsvTarget, UsvTelemetry, VehicleTelemetry
 
-__all__ = ["NO_USV", "UsvDecision", "UsvFollower", "UsvState", "usv_speed_towards_rov_m_s"]
+__all__ = ["NO_USV", "UsvDecision", "UsvFollower", "UsvState", "closing_speed_m_s"]
 
 
 class UsvState(enum.StrEnum):
@@ -52,16 +52,23 @@ def _age(now_s: float, t_s: float) -> float:
     return now_s - t_s
 
 
-def usv_speed_towards_rov_m_s(usv: UsvTelemetry, rov: VehicleTelemetry) -> float | None:
-    """The USV's horizontal velocity component towards the ROV (m/s; positive: closing in,
-    which slackens the tether at that rate). None without both positions."""
+def closing_speed_m_s(usv: UsvTelemetry, rov: VehicleTelemetry) -> float | None:
+    """How fast the feeder and the ROV close in on each other, horizontally (m/s; positive:
+    closing, which slackens the tether at that rate): the USV's velocity towards the ROV less
+    the ROV's away from the USV (its surge speed along its heading, when known). A USV keeping
+    pace with the ROV closes at 0, so the feed-forward adds nothing; a USV coming towards a
+    hovering ROV closes at its own speed. None without both positions."""
     if rov.north_m is None or rov.east_m is None:
         return None
     dn, de = rov.north_m - usv.north_m, rov.east_m - usv.east_m
     r = math.hypot(dn, de)
     if r < 1e-6:
         return 0.0
-    return (usv.velocity_north_m_s * dn + usv.velocity_east_m_s * de) / r
+    towards = (usv.velocity_north_m_s * dn + usv.velocity_east_m_s * de) / r
+    away = 0.0
+    if rov.speed_m_s is not None and rov.yaw_rad is not None:
+        away = rov.speed_m_s * (math.cos(rov.yaw_rad) * dn + math.sin(rov.yaw_rad) * de) / r
+    return towards - away
 
 
 class UsvFollower:

@@ -96,7 +96,7 @@ def default_runtime_factory(settings: Settings) -> RuntimeAPI:
         return factory.build_hardware_runtime(
             settings.rig_config, clock=RealTimeClock(spin_s=spin_s), rt_priority=rt_priority
         )
-    scenario = factory.demo_scenario()
+    scenario = factory.demo_scenario(with_usv=settings.sim_usv)
     table = cached_gap_table(scenario.vsystem, settings.data_dir / "cache")
     common: dict[str, Any] = {
         "scenario": scenario,

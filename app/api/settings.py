@@ -81,6 +81,10 @@ class Settings(BaseSettings):
     )
     rig_config: Path | None = Field(default=None, description="Hardware rig configuration (serve).")
     sim_seed: int = Field(default=0, ge=0, le=2**32 - 1, description="Seed of the simulated plant.")
+    sim_usv: bool = Field(
+        default=False,
+        description="Simulated plant: the feeder rides a USV (issue 14) instead of a fixed place.",
+    )
     loop_hz: float = Field(
         default=25.0, ge=1.0, le=200.0, allow_inf_nan=False, description="Control loop rate, Hz."
     )

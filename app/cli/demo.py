@@ -37,6 +37,9 @@ def add_parser(subparsers: Any) -> None:
     )
     parser.add_argument("--loop-hz", type=float, default=25.0, help="control loop rate (25 Hz)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the simulated plant")
+    parser.add_argument(
+        "--usv", action="store_true", help="the feeder rides a simulated USV (usv_follow)"
+    )
     add_logging_options(parser)
 
 
@@ -89,6 +92,7 @@ def build_settings(args: argparse.Namespace, **extra: Any) -> tuple[Any, TokenSo
             data_dir=args.data_dir,
             loop_hz=args.loop_hz,
             sim_seed=args.seed,
+            sim_usv=args.usv,
             **extra,
         )
     except ValidationError as exc:

@@ -34,6 +34,7 @@ from controller.vsystem import GapSpeedTable
 from hardware.config import HardwareConfig
 from hardware.interfaces import Rig
 from hardware.sim import scenario as scenarios
+from hardware.sim.params import UsvParams
 from hardware.sim.plant import Plant
 from hardware.sim.rig import SimRig
 from hardware.sim.scenario import PlantScenario
@@ -56,10 +57,14 @@ def default_scenario(**changes: Any) -> PlantScenario:
 DEMO_START_LENGTH_M = 9.0  # the demo starts a few metres of slack out, well below the maximum
 
 
-def demo_scenario(**changes: Any) -> PlantScenario:
+def demo_scenario(*, with_usv: bool = False, **changes: Any) -> PlantScenario:
     """The console's demo: :func:`default_scenario` with 9 m deployed (ROV 6 m out), so the
-    pilot starts with room to pay out and no length alarm."""
-    return default_scenario(**({"deployed_length_m": DEMO_START_LENGTH_M} | changes))
+    pilot starts with room to pay out and no length alarm; ``with_usv``: the feeder rides the
+    simulated USV (its default hull, calm water; issue 14)."""
+    base: dict[str, Any] = {"deployed_length_m": DEMO_START_LENGTH_M}
+    if with_usv:
+        base["usv"] = UsvParams()
+    return default_scenario(**(base | changes))
 
 
 def controller_config_for(

@@ -19,7 +19,7 @@ from controller.signals import (
     VehicleTelemetry,
 )
 from controller.step import FeederController, TickInputs, TickOutput
-from controller.usv import UsvFollower, UsvState, usv_speed_towards_rov_m_s
+from controller.usv import UsvFollower, UsvState, closing_speed_m_s
 from tests.doubles import SettableGap
 from tests.unit.test_step import ConstantModel
 
@@ -124,10 +124,14 @@ def test_a_straight_survey_leg_moves_the_usv_no_more_than_the_rov() -> None:
     assert travel == pytest.approx(0.5 * 1999 * dt - final_offset, abs=1e-6)
 
 
-def test_speed_towards_the_rov() -> None:
+def test_closing_speed() -> None:
+    """USV at (0, 0) going (1, 1) m/s, ROV at (3, 4) going 0.3 m/s north: the USV closes at
+    (3 + 4) / 5 = 1.4 m/s, the ROV opens at 0.3 * 3 / 5 = 0.18 m/s -> 1.22 m/s."""
     usv = usv_at(0.0, 0.0, vn=1.0, ve=1.0)
-    assert usv_speed_towards_rov_m_s(usv, rov_at(3.0, 4.0)) == pytest.approx(1.4)
-    assert usv_speed_towards_rov_m_s(usv, rov_at(None, None)) is None
+    assert closing_speed_m_s(usv, rov_at(3.0, 4.0)) == pytest.approx(1.22)
+    # a USV keeping pace with the ROV: 0
+    assert closing_speed_m_s(usv_at(0.0, 0.0, vn=0.3), rov_at(5.0, 0.0)) == pytest.approx(0.0)
+    assert closing_speed_m_s(usv, rov_at(None, None)) is None
 
 
 # ---------------------------------------------------------------------------- through the tick
@@ -175,8 +179,8 @@ def test_set_usv_follow_needs_a_usv_that_can_follow() -> None:
 
 
 def test_gap_mode_hauls_in_the_slack_of_a_usv_closing_in() -> None:
-    """Same gap error, the USV closing in on the ROV at 0.4 m/s: the request is 0.4 m/s
-    lower (usv.feedforward = 1)."""
+    """Same gap error, the USV coming 0.4 m/s faster towards the ROV: the request is
+    0.4 m/s lower (usv.feedforward = 1)."""
     speeds = []
     for vn in (0.0, 0.4):
         c = controller()
