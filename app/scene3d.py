@@ -146,6 +146,146 @@ def scene_geometry(snap: RuntimeSnapshot, seabed_depth_m: float = 5.0) -> SceneG
 
 
 BODY_SCALE = 3.0  # buoys (4.7 x 2.9 x 2.9 cm) and ballast (2.5 cm) drawn 3x: visible at 5 m
+BUOY_HALF_HEIGHT_M = 0.029 * BODY_SCALE / 2.0
+BALLAST_RADIUS_M = 0.0125 * BODY_SCALE
+ROV_HALF_DIMENSIONS_M = (0.23, 0.17, 0.125)  # the drawn box (0.46 x 0.34 x 0.25 m)
+
+
+# -- default camera: the V-system and the ROV in view, the gap label above the buoys ------
+
+CAMERA_FOV_RAD = math.radians(55.0)  # vertical field of view of the default camera
+# the narrowest box the dashboard gives the view (width / height: 1100 x 440 px at 1920 x 1080,
+# 2:1 on a phone); wider boxes only show more to the sides (the vertical fit does not depend on
+# the aspect). One camera for every browser: the console's proxy forwards nothing a browser
+# sends to viser, its camera reports included, so the view cannot frame per client.
+CAMERA_MIN_ASPECT = 2.0
+# seen from the side (the ROV's port side, -y in the view frame), a little behind and above
+CAMERA_DIRECTION = (-0.35, -1.0, 0.45)
+FRAME_MARGIN = 0.8  # the points of interest stay within 80 % of the half-widths of the view
+LABEL_VIEW_FRACTION = 0.07  # the gap label's height: 7 % of the view's height at its centre
+SINK_ROOM_M = 0.5  # framed below the ballast: the V settles deeper in the first seconds
+LABEL_BOX_FACTOR = 1.5  # a label's drawn box (line height, background padding) / font height
+
+
+@dataclass(frozen=True, slots=True)
+class CameraFrame:
+    """A default camera (view frame, z up) and where the gap label goes under it."""
+
+    position: FloatArray  # (3,)
+    look_at: FloatArray  # (3,)
+    fov_rad: float
+    label_font_height_m: float  # the label's font height in scene units ("scene" sizing)
+    label_height_m: float  # the label's drawn box height (font height x LABEL_BOX_FACTOR)
+
+
+def camera_basis(position: Any, look_at: Any) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """(forward, right, up) unit vectors of a camera at ``position`` looking at ``look_at``,
+    z up (no roll)."""
+    f = np.asarray(look_at, dtype=float) - np.asarray(position, dtype=float)
+    f = f / np.linalg.norm(f)
+    r = np.cross(f, np.array([0.0, 0.0, 1.0]))
+    r = r / np.linalg.norm(r)
+    u = np.cross(r, f)
+    return f, r, u
+
+
+def project(points: Any, position: Any, look_at: Any, fov_rad: float, aspect: float) -> FloatArray:
+    """Pinhole projection of (N, 3) points to normalised device coordinates (N, 3): x, y in
+    [-1, 1] inside the view, and the depth along the camera's axis (> 0: in front of it)."""
+    f, r, u = camera_basis(position, look_at)
+    q = np.asarray(points, dtype=float).reshape(-1, 3) - np.asarray(position, dtype=float)
+    depth = q @ f
+    tan_v = math.tan(fov_rad / 2.0)
+    out: FloatArray = np.stack(
+        [(q @ r) / (depth * tan_v * aspect), (q @ u) / (depth * tan_v), depth], axis=1
+    )
+    return out
+
+
+def fit_camera(
+    points: Any,
+    fov_rad: float = CAMERA_FOV_RAD,
+    aspect: float = CAMERA_MIN_ASPECT,
+    direction: Any = CAMERA_DIRECTION,
+    margin: float = FRAME_MARGIN,
+) -> tuple[FloatArray, FloatArray]:
+    """Camera (position, look_at) seeing every point within ``margin`` of the view's half-width
+    and half-height, from ``direction`` (look-at -> camera), at the least distance that does.
+
+    For a point at q from the look-at point (camera axis f, right r, up u, distance D): its
+    depth is D + q.f, and it is inside when |q.r| <= (D + q.f) tan(fov/2) aspect margin and
+    |q.u| <= (D + q.f) tan(fov/2) margin; D is the largest of these bounds over the points."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    look_at = (pts.min(axis=0) + pts.max(axis=0)) / 2.0
+    d = np.asarray(direction, dtype=float)
+    d = d / np.linalg.norm(d)
+    f, r, u = camera_basis(look_at + d, look_at)
+    q = pts - look_at
+    tan_v = math.tan(fov_rad / 2.0) * margin
+    tan_h = tan_v * aspect
+    need = np.maximum(np.abs(q @ r) / tan_h, np.abs(q @ u) / tan_v) - q @ f
+    distance = max(float(need.max()), 1.0)
+    return look_at + distance * d, look_at
+
+
+def gap_label_anchor(buoys: Any, label_height_m: float) -> FloatArray:
+    """Where the gap label's bottom-centre anchor goes: midway between the buoys, one label
+    height above the higher buoy's top (the label never covers a buoy)."""
+    b = np.asarray(buoys, dtype=float).reshape(2, 3)
+    mid = b.mean(axis=0)
+    top = float(b[:, 2].max()) + BUOY_HALF_HEIGHT_M
+    out: FloatArray = np.array([mid[0], mid[1], top + label_height_m])
+    return out
+
+
+def points_of_interest(g: SceneGeometry) -> FloatArray:
+    """The parts the default camera must show: each buoy, the ballast and the ROV (with the
+    extent they are drawn at)."""
+    pts = [g.rov + np.array([sx, sy, sz]) * ROV_HALF_DIMENSIONS_M
+           for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]  # fmt: skip
+    if g.has_vsystem:
+        for b in g.buoys:
+            pts += [
+                b + np.array([0.0, 0.0, BUOY_HALF_HEIGHT_M]),
+                b - np.array([0.0, 0.0, BUOY_HALF_HEIGHT_M]),
+            ]
+        pts.append(g.ballast - np.array([0.0, 0.0, BALLAST_RADIUS_M]))
+    return np.asarray(pts, dtype=float)
+
+
+def frame_scene(
+    g: SceneGeometry, fov_rad: float = CAMERA_FOV_RAD, aspect: float = CAMERA_MIN_ASPECT
+) -> CameraFrame:
+    """The default camera for a scene: buoys, ballast, ROV and the gap label (one label
+    height above the buoys, LABEL_VIEW_FRACTION of the view's height tall) all in view."""
+    pts = points_of_interest(g)
+    # room for how the scene moves after this frame: the ROV floats up to the surface at rest
+    # (the sim's ROV is buoyant), the V sinks a few decimetres as the tether settles
+    room = [np.array([g.rov[0], g.rov[1], 0.0])]
+    if g.has_vsystem:
+        room.append(g.ballast - np.array([0.0, 0.0, SINK_ROOM_M]))
+    pts = np.vstack([pts, room])
+    position, look_at = fit_camera(pts, fov_rad, aspect)
+    label_h = 0.0
+    if g.has_vsystem:
+        distance = float(np.linalg.norm(position - look_at))
+        label_h = LABEL_VIEW_FRACTION * 2.0 * distance * math.tan(fov_rad / 2.0)
+        anchor = gap_label_anchor(g.buoys, label_h)
+        # the label's whole box (it is wider than tall: a few characters each side)
+        half_w = 4.0 * label_h
+        extra = [
+            anchor + np.array([dx, 0.0, dz]) for dx in (-half_w, half_w) for dz in (0.0, label_h)
+        ]
+        position, look_at = fit_camera(np.vstack([pts, extra]), fov_rad, aspect)
+    return CameraFrame(
+        position=position,
+        look_at=look_at,
+        fov_rad=fov_rad,
+        label_font_height_m=label_h / LABEL_BOX_FACTOR,
+        label_height_m=label_h,
+    )
+
+
 VIEW_HOST = "127.0.0.1"  # never settings.host: the browser comes through the console's proxy
 
 
@@ -180,6 +320,7 @@ class SceneView:
         self._thread = threading.Thread(target=self._run, name="scene3d", daemon=True)
         self._last_seq = -1
         self._handles: dict[str, Any] = {}
+        self.camera: CameraFrame | None = None  # set from the first frame (frame_scene)
         self._build_static()
         self._build_gui()
 
@@ -214,14 +355,19 @@ class SceneView:
         self._handles["feeder"] = s.add_box(
             "/feeder", color=(230, 180, 30), dimensions=(0.4, 0.4, 0.3), position=(0, 0, 0.15)
         )
-        # look at the V-system and the ROV from the side, slightly from above
-        self.server.initial_camera.position = (3.0, -5.0, 1.2)
-        self.server.initial_camera.look_at = (4.8, 0.0, -0.9)
 
     def _build_gui(self) -> None:
         """Read-only text: no input of any kind (the console page has the commands)."""
         gui = self.server.gui
-        gui.configure_theme(show_share_button=False)  # the share tunnel is refused anyway
+        # the share tunnel is refused anyway; no logo in the corner of a small box
+        gui.configure_theme(show_share_button=False, show_logo=False)
+        # the panel holds text only (the dashboard shows the same values): minimized, so that
+        # it never covers the scene in the dashboard's box (half-resolution in software WebGL)
+        # (viser's phone layout, below 576 px, is a bottom sheet instead: the dashboard never
+        # gives the frame a window that narrow, static/js/viewer3d.js), in the bottom-left
+        # corner, over the seabed: the V and the ROV are framed in the middle of the view
+        gui.main_panel.float(x=8, y=-8, width=200)
+        gui.main_panel.minimize()
         self._status_md = gui.add_markdown("**tetherctl** — waiting for the loop")
         gui.add_markdown("View only: command the feeder from the console page.")
 
@@ -257,9 +403,20 @@ class SceneView:
                 deadline = now
             self._stop.wait(deadline - now)
 
+    def frame_camera(self, g: SceneGeometry) -> CameraFrame:
+        """The default camera from this scene (frame_scene): what a browser sees on load."""
+        cam = frame_scene(g)
+        ic = self.server.initial_camera
+        ic.fov = cam.fov_rad
+        ic.look_at = cam.look_at
+        ic.position = cam.position
+        self.camera = cam
+        return cam
+
     def draw(self, g: SceneGeometry, snap: RuntimeSnapshot) -> None:
         s = self.server.scene
         h = self._handles
+        cam = self.camera if self.camera is not None else self.frame_camera(g)
         tether_colour = (255, 170, 0) if g.estimated else (20, 20, 20)
         with self.server.atomic():
             pts = g.tether_points.astype(np.float32)
@@ -301,7 +458,7 @@ class SceneView:
             h["feeder"].position = tuple(g.feeder + np.array([0.0, 0.0, 0.15]))
             speed = float(np.linalg.norm(g.current_m_s))
             arrow = np.array(
-                [[[0.0, -3.0, -0.5], [0.0, -3.0, -0.5] + g.current_m_s * (3.0 / max(speed, 0.1))]],
+                [[[0.0, 3.0, -0.5], [0.0, 3.0, -0.5] + g.current_m_s * (3.0 / max(speed, 0.1))]],
                 dtype=np.float32,
             )
             if "current" not in h:
@@ -309,28 +466,36 @@ class SceneView:
                     "/water/current", points=arrow, colors=(0, 200, 200), shaft_radius=0.03
                 )
                 h["current_label"] = s.add_label(
-                    "/water/current_label", "current", position=(0, -3, -0.3)
+                    "/water/current_label", "current", position=(0, 3, -0.3)
                 )
             h["current"].points = arrow
             h["current"].visible = speed > 1e-6
             h["current_label"].text = f"current {speed:.2f} m/s"
             h["current_label"].visible = speed > 1e-6
             b0, b1 = g.buoys[0], g.buoys[1]
-            up = np.array([0.0, 0.0, 0.15])
+            # the dimension line: ticks up from each buoy's top, the bar under the label
+            top = np.array([0.0, 0.0, BUOY_HALF_HEIGHT_M])
+            up = np.array([0.0, 0.0, max(cam.label_height_m, 0.05)])
             dim = np.array(
-                [[b0, b0 + up], [b1, b1 + up], [b0 + up * 0.8, b1 + up * 0.8]], dtype=np.float32
-            )
+                [[b0 + top, b0 + top + up], [b1 + top, b1 + top + up],
+                 [b0 + top + up * 0.6, b1 + top + up * 0.6]],
+                dtype=np.float32,
+            )  # fmt: skip
             if "gap_dim" not in h:
                 h["gap_dim"] = s.add_line_segments(
                     "/vsystem/gap_dimension", points=dim, colors=(220, 30, 30), thickness=0.008
                 )
                 h["gap_label"] = s.add_label(
-                    "/vsystem/gap_label", "gap", anchor="bottom-center", font_screen_scale=1.2
+                    "/vsystem/gap_label",
+                    "gap",
+                    anchor="bottom-center",
+                    font_size_mode="scene",
+                    font_scene_height=max(cam.label_font_height_m, 0.02),
                 )
             h["gap_dim"].points = dim
             h["gap_dim"].visible = g.has_vsystem
             h["gap_label"].visible = g.has_vsystem
-            h["gap_label"].position = tuple((b0 + b1) / 2 + up)
+            h["gap_label"].position = tuple(gap_label_anchor(g.buoys, cam.label_height_m))
             gap_txt = "gap ?" if g.gap_m is None else f"gap {g.gap_m:.3f} m"
             h["gap_label"].text = gap_txt + (" (estimated)" if g.estimated else "")
             if "title" not in h:

@@ -24,6 +24,7 @@ export function softwareWebGL() {
 }
 export const RENDER_SCALE = softwareWebGL() ? 2 : 1;
 const KEY = "tetherctl.view3d";
+const DESKTOP_MIN_PX = 600; // viser's phone layout is below 36em (576 px) of its window
 
 export class View3D {
   constructor() {
@@ -44,7 +45,7 @@ export class View3D {
       this.showState();
     }).observe(this.panel);
     document.addEventListener("visibilitychange", () => this.showState());
-    this.frame.addEventListener("load", () => this.throttle());
+    this.frame.addEventListener("load", () => { this.quiet(); this.throttle(); });
     new ResizeObserver(() => this.fit()).observe($("viewer-box"));
   }
 
@@ -91,14 +92,18 @@ export class View3D {
     this.showState();
   }
 
-  /** The frame at 1/RENDER_SCALE of its box, scaled up (a quarter of the pixels to draw). */
+  /** The frame at 1/scale of its box, scaled up (software WebGL: up to RENDER_SCALE, a quarter
+   * of the pixels to draw), but never narrower than DESKTOP_MIN_PX: below that viser switches
+   * to its phone layout, a bottom sheet over the scene that no server call can minimize. */
   fit() {
     const box = $("viewer-box");
     const w = box.clientWidth, h = box.clientHeight;
     if (!w || !h) return;
-    this.frame.style.width = `${Math.ceil(w / RENDER_SCALE)}px`;
-    this.frame.style.height = `${Math.ceil(h / RENDER_SCALE)}px`;
-    this.frame.style.transform = `scale(${RENDER_SCALE})`;
+    const scale = Math.max(1, Math.min(RENDER_SCALE, w / DESKTOP_MIN_PX));
+    this.scale = scale;
+    this.frame.style.width = `${Math.ceil(w / scale)}px`;
+    this.frame.style.height = `${Math.ceil(h / scale)}px`;
+    this.frame.style.transform = `scale(${scale})`;
   }
 
   paused() { return !this.open || !this.onScreen || document.hidden; }
@@ -106,7 +111,21 @@ export class View3D {
   showState() {
     const el = $("view-state");
     el.textContent = !this.open ? "off" : this.paused() ? "paused" : `≤ ${this.fps} fps`;
+    $("view-soft").hidden = !(this.open && RENDER_SCALE > 1);
     if (ui.view3d !== this) ui.view3d = this;
+  }
+
+  /** viser's notifications (its software-WebGL notice, never closed by itself) would cover
+   * the scene in the dashboard's box: hidden inside the frame (same origin); the panel's
+   * state pill says "software WebGL" instead. */
+  quiet() {
+    let doc;
+    try { doc = this.frame.contentDocument; if (!doc || !doc.head) return; } catch (_) { return; }
+    if (doc.getElementById("tetherctl-quiet")) return;
+    const style = doc.createElement("style");
+    style.id = "tetherctl-quiet";
+    style.textContent = ".mantine-Notifications-root { display: none !important; }";
+    doc.head.appendChild(style);
   }
 
   /** Bound the frame's drawing: its rAF callbacks run at most MAX_FPS, none while paused. */

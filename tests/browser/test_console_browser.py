@@ -6,7 +6,6 @@ the "backend gone" display. Screenshots go to test-output/."""
 
 from __future__ import annotations
 
-import re
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -195,9 +194,12 @@ def test_viewer_token_cannot_command(server: dict[str, Any], browser: Any) -> No
 
 def test_3d_view_renders_through_the_console(server: dict[str, Any], browser: Any) -> None:
     """The dashboard's frame loads the view from the console's own port (/viewer/) with a
-    single-use ticket, never a token; viser's panel shows the loop's status and no control."""
+    single-use ticket, never a token; viser's panel shows the loop's status and no control.
+    At the dashboard's real size (1920x1080, software WebGL: the frame at reduced resolution)
+    nothing of viser's own covers the scene: its software-WebGL notice is hidden (the panel's
+    pill says it), its text panel is minimized to a bar in the bottom-left corner."""
     OUT.mkdir(exist_ok=True)
-    context = browser.new_context(viewport={"width": 1400, "height": 1300})
+    context = browser.new_context(viewport={"width": 1920, "height": 1080})
     page = context.new_page()
     page.goto(server["base"] + f"/?token={VIEWER}")
     page.wait_for_selector("#link-status.pill-ok", timeout=15000)
@@ -206,15 +208,30 @@ def test_3d_view_renders_through_the_console(server: dict[str, Any], browser: An
     src = page.get_attribute("#viewer", "src") or ""
     assert src.startswith(server["base"] + "/viewer/?ticket=")
     assert VIEWER not in src and OPERATOR not in src
+    page.locator("#view-panel").scroll_into_view_if_needed()
     view = page.frame_locator("#viewer")
     view.locator("canvas").first.wait_for(timeout=30000)
-    view.get_by_text("View only").wait_for(timeout=30000)  # the websocket is through
-    view.get_by_text(re.compile(r"length \d+\.\d\d m")).wait_for(timeout=30000)
+    view.get_by_text("tetherctl", exact=True).wait_for(timeout=30000)  # the websocket is through
     for label in ("STOP", "GAP", "LENGTH", "HOLD", "SET COMPARISON MODE"):
         assert view.get_by_role("button", name=label, exact=True).count() == 0, label
     frame = next(f for f in page.frames if "/viewer/" in f.url)
     assert frame.url.startswith(server["base"] + "/viewer/") and "ticket=" not in frame.url
-    page.wait_for_timeout(1500)  # let WebGL draw a few frames for the picture
+    page.wait_for_function("() => window.tetherctl.view3d.drawn > 6", timeout=30000)
+    # viser's desktop layout (its phone layout is a bottom sheet over the scene)
+    width = frame.evaluate("() => window.innerWidth")
+    assert width >= 576, width
+    covers = frame.evaluate(
+        """() => [...document.querySelectorAll('.mantine-Notification-root, .mantine-Paper-root')]
+            .filter((e) => e.getClientRects().length && getComputedStyle(e).visibility !== 'hidden')
+            .map((e) => { const r = e.getBoundingClientRect();
+              return [e.className, r.left / innerWidth, r.top / innerHeight,
+                      r.right / innerWidth, r.bottom / innerHeight]; })"""
+    )
+    assert not [c for c in covers if "Notification" in c[0]], covers  # the notice is hidden
+    for _cls, left, top, right, bottom in covers:  # the panel: a bar in the bottom-left corner
+        assert left >= 0.0 and right <= 0.4 and top >= 0.75 and bottom <= 1.0, covers
+    assert page.is_visible("#view-soft")  # software WebGL, said by the dashboard instead
+    page.wait_for_timeout(4000)  # the labels' glyphs are drawn a few (bounded) frames later
     page.locator("#view-panel").screenshot(path=str(OUT / "scene3d.png"), animations="disabled")
     assert (OUT / "scene3d.png").stat().st_size > 10_000
     context.close()
