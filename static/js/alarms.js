@@ -38,6 +38,33 @@ export function classify(alarm, state) {
 
 export function alarmKey(a) { return `${a.code}@${a.since_t_s}`; }
 
+const SPEAK_KEY = "tetherctl.speak";
+
+/** Optional speech (speechSynthesis) for critical alarms and critical announcements: off by
+ * default (the *speak* toggle, remembered), silenced by *Mute* (what is being said stops). */
+class Speaker {
+  constructor() { this.on = false; this.muted = false; }
+  bind(toggle) {
+    this.toggle = toggle;
+    this.on = localStorage.getItem(SPEAK_KEY) === "on";
+    toggle.checked = this.on;
+    toggle.onchange = () => {
+      this.on = toggle.checked;
+      localStorage.setItem(SPEAK_KEY, this.on ? "on" : "off");
+      if (!this.on) this.cancel();
+    };
+  }
+  say(text) {
+    if (!this.on || this.muted || ui.replay) return false;
+    const synth = window.speechSynthesis;
+    const Utterance = window.SpeechSynthesisUtterance;
+    if (!synth || !Utterance) return false;
+    try { synth.speak(new Utterance(text)); return true; } catch (_) { return false; } // no voice
+  }
+  cancel() { try { if (window.speechSynthesis) window.speechSynthesis.cancel(); } catch (_) { /* none */ } }
+}
+export const speaker = new Speaker();
+
 /** Beeps through Web Audio: critical repeats every 2 s until acknowledged, a warning once. */
 class Sounder {
   constructor() { this.ctx = null; this.muted = false; }
@@ -76,9 +103,12 @@ export class AlarmPanel {
     // browsers allow sound after a gesture: create the context on the first one
     const unlock = () => { this.sound.context(); window.removeEventListener("pointerdown", unlock); };
     window.addEventListener("pointerdown", unlock);
+    speaker.bind($("alarm-speak"));
     const mute = $("alarm-mute");
     mute.onclick = () => {
       this.sound.muted = !this.sound.muted;
+      speaker.muted = this.sound.muted;
+      if (speaker.muted) speaker.cancel();
       mute.textContent = this.sound.muted ? "Unmute" : "Mute";
       mute.setAttribute("aria-pressed", String(this.sound.muted));
     };
@@ -108,9 +138,9 @@ export class AlarmPanel {
     if (this.list.some((a) => a.severity === "critical" && !a.acknowledged_by)) this.sound.critical();
   }
 
+  /** Critical alarms only are spoken (a warning beeps once). */
   speak(a) {
-    if (!$("alarm-speak").checked || this.sound.muted || !window.speechSynthesis) return;
-    try { window.speechSynthesis.speak(new SpeechSynthesisUtterance(`${a.severity}: ${a.why}`)); } catch (_) { /* no voice */ }
+    if (a.severity === "critical") speaker.say(`critical: ${a.why}`);
   }
 
   banner(list) {

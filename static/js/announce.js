@@ -2,6 +2,7 @@
 // elsewhere, another operator's command, a takeover, a lease that expired (feeder to HOLD),
 // and the core's own decisions (auto-release, fail-safe, back from a release).
 
+import { speaker } from "./alarms.js";
 import { $, ui } from "./store.js";
 
 const MODE = (m) => String(m || "?").replace(/_/g, " ").toUpperCase();
@@ -87,6 +88,7 @@ export class Announcer {
     this.onCritical = onCritical;
     this.pending = []; // mode changes waiting for the event that may explain them
     setInterval(() => this.flush(), 250);
+    ui.announcer = this; // for the tests and the console's debugging (window.tetherctl)
     $("announce-clear").onclick = () => { $("announcements").innerHTML = ""; $("announce-box").hidden = true; };
   }
 
@@ -148,6 +150,9 @@ export class Announcer {
     ul.prepend(li);
     while (ul.children.length > 6) ul.lastChild.remove();
     $("announce-box").hidden = false;
-    if (a.level === "critical" && this.onCritical) this.onCritical(a);
+    if (a.level === "critical") {
+      speaker.say(a.text.replace(/→/g, "to").replace(/—/g, ","));
+      if (this.onCritical) this.onCritical(a);
+    }
   }
 }

@@ -308,6 +308,75 @@ def test_alarms_newest_first_with_consequence_severities_banner_and_sound(
     page.context.close()
 
 
+# records what speechSynthesis is asked to say (headless Chromium has no voice to hear)
+SPEECH_SPY = """
+(() => {
+  window.__spoken = []; window.__speechCancelled = 0;
+  class Utterance { constructor(text) { this.text = text; } }
+  window.SpeechSynthesisUtterance = Utterance;
+  Object.defineProperty(window, 'speechSynthesis', { configurable: true, value: {
+    speak: (u) => { window.__spoken.push(u.text); },
+    cancel: () => { window.__speechCancelled += 1; },
+    speaking: false, pending: false,
+  } });
+})();
+"""
+
+
+def test_speech_for_critical_alarms_and_announcements_off_by_default_muted_by_mute(
+    server: dict[str, Any], browser: Any
+) -> None:
+    bob_lets_go(server)
+    context = browser.new_context()
+    context.add_init_script(AUDIO_SPY)
+    context.add_init_script(SPEECH_SPY)
+    page = context.new_page()
+    page.goto(server["base"] + f"/?token={OPERATOR}")
+    page.wait_for_selector("#link-status.pill-ok", timeout=20000)
+    page.wait_for_function("() => document.querySelectorAll('#mode-select option').length > 5")
+    page.evaluate("() => { window.tetherctl.telemetry.h.onFrame = () => {}; }")  # our alarms only
+    raise_alarm = """(t) => window.tetherctl.alarms.update([
+        { code: 'feeder_stale', severity: 'critical', message: 'Feeder held: silent', since_t_s: t },
+        { code: 'length_min', severity: 'warning', message: 'short', since_t_s: t },
+      ], { ...window.tetherctl.state, mode: 'gap', feeder_state: 'powered' })"""
+    announce = "(text) => window.tetherctl.announcer.add({ text, level: 'critical' })"
+    # off by default: a critical alarm and a critical announcement beep, nothing is said
+    assert not page.is_checked("#alarm-speak")
+    page.evaluate(raise_alarm, 1)
+    page.evaluate(announce, "STOP by bob → feeder HOLD")
+    page.wait_for_function("() => window.__audio.started > 0", timeout=3000)
+    page.wait_for_timeout(300)
+    assert page.evaluate("() => window.__spoken") == []
+
+    # on: the critical alarm is said (the warning is not), and a critical announcement
+    page.check("#alarm-speak")
+    page.evaluate(raise_alarm, 2)
+    page.evaluate(announce, "STOP by bob → feeder HOLD")
+    spoken = page.evaluate("() => window.__spoken")
+    assert len(spoken) == 2, spoken
+    assert "critical" in spoken[0] and "feeder link lost" in spoken[0].lower(), spoken
+    assert "short" not in " ".join(spoken)
+    assert spoken[1] == "STOP by bob to feeder HOLD", spoken
+
+    # muted: nothing more is said, and what was being said stops
+    page.click("#alarm-mute")
+    assert page.evaluate("() => window.__speechCancelled") >= 1
+    page.evaluate(raise_alarm, 3)
+    page.evaluate(announce, "bob took over control from you")
+    page.wait_for_timeout(300)
+    assert len(page.evaluate("() => window.__spoken")) == 2
+    # unmuted, then the toggle off: silent again (and remembered off for the next visit)
+    page.click("#alarm-mute")
+    page.uncheck("#alarm-speak")
+    page.evaluate(raise_alarm, 4)
+    page.evaluate(announce, "the control lease expired (silent) → feeder HOLD")
+    assert len(page.evaluate("() => window.__spoken")) == 2
+    page.reload()
+    page.wait_for_selector("#link-status.pill-ok", timeout=20000)
+    assert not page.is_checked("#alarm-speak")
+    context.close()
+
+
 # --------------------------------------------------------------- defects 10-12, 14
 
 

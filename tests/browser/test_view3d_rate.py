@@ -57,7 +57,7 @@ def test_telemetry_rate_with_the_3d_view_on_screen(server: str, browser: Any) ->
     page.locator("#view-panel").scroll_into_view_if_needed()
     page.frame_locator("#viewer").locator("canvas").first.wait_for(timeout=30000)
     # the view draws (its websocket is through, the scene moves), then its rate settles
-    page.frame_locator("#viewer").get_by_text("View only").wait_for(timeout=30000)
+    page.frame_locator("#viewer").get_by_text("tetherctl", exact=True).wait_for(timeout=30000)
     page.wait_for_function("() => window.tetherctl.view3d.drawn > 3", timeout=30000)
     page.wait_for_timeout(6000)  # the governor's 2 s steps
     assert page.inner_text("#view-state").startswith("≤")
