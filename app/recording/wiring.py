@@ -115,6 +115,14 @@ class RecordedRuntime:
         await self.inner.set_current(current_m_s)
         self._sim_event("set_current", {"current_m_s": current_m_s})
 
+    async def reset_sim(self) -> None:
+        await self.inner.reset_sim()
+        self._sim_event("reset_sim", {})
+
+    async def inject_fault(self, name: str, duration_s: float) -> None:
+        await self.inner.inject_fault(name, duration_s)
+        self._sim_event("inject_fault", {"input": name, "duration_s": duration_s})
+
 
 def recording_runtime_factory(
     factory: Callable[[Any], RuntimeAPI], *, label: str = ""

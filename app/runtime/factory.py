@@ -23,8 +23,8 @@ import numpy as np
 
 from app.runtime.clock import Clock, LockstepClock, RealTimeClock
 from app.runtime.process import ProcessRuntime
-from app.runtime.runtime import Runtime
-from app.runtime.sim import SimControls
+from app.runtime.runtime import Runtime, SimParts
+from app.runtime.sim import ShiftedRig, SimControls
 from controller.commands import CommandResult, Mode, OperatorCommand, Stop
 from controller.config import ControllerConfig
 from controller.params import VSystemParams
@@ -111,20 +111,32 @@ def build_sim_runtime(
     """
     s = scenario if scenario is not None else default_scenario()
     plant = Plant(s, np.random.default_rng(seed))
-    rig = SimRig(plant)
+    rig = ShiftedRig(SimRig(plant))
     table = gap_table if gap_table is not None else gap_table_for(s.vsystem)
     if flex is None:  # the chain matched to the plant's sensor model (default calibration)
         sensor = plant.flex
         flex = sensor.params.chain_config() if sensor is not None else FlexChainConfig()
-    chain = FlexChain(flex)
+    chain_config = flex
     controller = FeederController(
-        controller_config_for(s, loop_hz, config), table, chain, initial_mode
+        controller_config_for(s, loop_hz, config), table, FlexChain(chain_config), initial_mode
     )
     if clock is None:
         clock = LockstepClock() if lockstep else RealTimeClock()
     if not clock.lockstep:
         took_s = warm_up_plant(plant, dt_s=1.0 / loop_hz)
         log.info("plant kernels ready in %.2f s (numba compile or cache load)", took_s)
+
+    def restart() -> SimParts:
+        """POST /sim/reset: the plant rebuilt from the scenario (same seed: a fresh start), a
+        fresh core in hold, no trajectory, no current."""
+        fresh = Plant(s, np.random.default_rng(seed))
+        new_rig = ShiftedRig(SimRig(fresh))
+
+        def make_controller(running: ControllerConfig) -> FeederController:
+            return FeederController(running, table, FlexChain(chain_config), Mode.HOLD)
+
+        return new_rig, SimControls(new_rig, plant_view=fresh.snapshot), make_controller
+
     return Runtime(
         rig,
         controller,
@@ -134,6 +146,7 @@ def build_sim_runtime(
         plant_snapshots=plant_snapshots,
         stats_window=stats_window,
         rt_priority=rt_priority,
+        sim_restart=restart,
     )
 
 

@@ -186,6 +186,10 @@ async def _handle(runtime: Runtime, out: _Outbox, msg: tuple[Any, ...]) -> None:
             await runtime.start_trajectory(args[0])
         elif kind == "set_current":
             await runtime.set_current(args[0])
+        elif kind == "reset_sim":
+            await runtime.reset_sim()
+        elif kind == "inject_fault":
+            await runtime.inject_fault(args[0], args[1])
         else:
             raise ValueError(f"unknown request {kind!r}")
     except Exception as exc:
@@ -465,3 +469,13 @@ class ProcessRuntime:
 
     async def set_current(self, current_m_s: tuple[float, float, float]) -> None:
         await self._sim("set_current", current_m_s)
+
+    async def reset_sim(self) -> None:
+        if not self._has_sim:
+            await self._sim("reset_sim", None)  # raises NotSimulated
+        await self._call("reset_sim", timeout_s=IPC_MARGIN_S + 15.0)
+
+    async def inject_fault(self, name: str, duration_s: float) -> None:
+        if not self._has_sim:
+            await self._sim("inject_fault", None)  # raises NotSimulated
+        await self._call("inject_fault", name, duration_s, timeout_s=IPC_MARGIN_S + 3.0)

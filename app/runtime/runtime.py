@@ -31,7 +31,7 @@ import math
 import os
 import threading
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import TYPE_CHECKING, Any, Literal, Protocol
 
 from app.runtime.api import LoopStats, NotSimulated, RuntimeSnapshot
@@ -40,7 +40,7 @@ from app.runtime.loop import LoopTimer, TickController, TickFrame, run_tick
 from app.runtime.mailbox import Latest, Mailbox, resolve
 from app.runtime.publish import Observer, Publisher, Subscription
 from app.runtime.ratelog import RateLimitedLog
-from app.runtime.sim import SimControls, SimulatedWorld, Trajectory
+from app.runtime.sim import ShiftedRig, SimControls, SimulatedWorld, Trajectory
 from controller.commands import CommandResult, OperatorCommand, SetTargets
 from controller.signals import FeederCommand, RovCommand
 from hardware.interfaces import Rig
@@ -100,6 +100,12 @@ async def _join(thread: threading.Thread, timeout_s: float) -> bool:
     return not thread.is_alive()
 
 
+# a sim reset's parts, built off the loop's thread: the rebuilt rig (ShiftedRig), its controls,
+# and the core's constructor (given the configuration the runtime runs)
+SimParts = tuple[ShiftedRig, SimControls, "Callable[[ControllerConfig], ConfigurableController]"]
+SimRestart = Callable[[], SimParts]
+
+
 class Runtime:
     """The fixed-rate loop: ``Runtime(rig, controller, loop_hz, clock, sim=None)``.
 
@@ -123,6 +129,7 @@ class Runtime:
         plant_snapshots: bool = True,
         stats_window: int = 2048,
         rt_priority: int = 0,
+        sim_restart: SimRestart | None = None,
     ) -> None:
         if not 0 <= rt_priority <= 99:
             raise ValueError(f"rt_priority must be in 0 .. 99, got {rt_priority!r}")
@@ -152,6 +159,8 @@ class Runtime:
         self._stats: LoopStats = self._timer.stats(0, 0)
         self._mailbox = Mailbox()
         self._config_slot: Latest[tuple[Any, asyncio.Future[CommandResult]]] = Latest()
+        self._sim_restart = sim_restart
+        self._restart_slot: Latest[tuple[Any, asyncio.Future[None]]] = Latest()
         self._pub = Publisher()
         self._observers = self._pub.observers  # the same list (benchmarks remove from it)
         self._schedule: DeadlineSchedule | None = None
@@ -343,6 +352,7 @@ class Runtime:
         lateness_s = now_s - schedule.deadline()
         t_s = schedule.k * self.period_s if self.plant_kind == "sim" else now_s
         self._apply_config(t_s)
+        self._apply_restart(t_s)
         pending = self._mailbox.drain()
         sim = self.sim_controls
         try:
@@ -454,6 +464,60 @@ class Runtime:
         except (ValueError, TypeError) as exc:  # the core answers refusals; be defensive
             result = CommandResult(_CONFIG_MARKER, False, f"configuration refused: {exc}", t_s)
         resolve(future, result)
+
+    def _apply_restart(self, t_s: float) -> None:
+        """A sim reset between two ticks: the rebuilt plant starts now (its t = 0 is this
+        tick's t_s), the core starts afresh in hold with the configuration it runs."""
+        has, item = self._restart_slot.take()
+        if not has or item is None:
+            return
+        parts, future = item
+        rig, sim, make_controller = parts
+        try:
+            controller = make_controller(self.controller.config)
+            old = self.rig
+            with contextlib.suppress(Exception):
+                old.close()  # leaves the old feeder braked
+            rig.offset_s = t_s
+            rig.open()
+        except Exception as exc:
+            _fail_future(future, exc)
+            return
+        self.rig, self.sim_controls, self.controller = rig, sim, controller
+        self._link_states.clear()
+        self.events.log("sim-reset", logging.INFO, "simulation reset at t=%.2f s", t_s)
+        future.get_loop().call_soon_threadsafe(
+            lambda: None if future.done() else future.set_result(None)
+        )
+
+    async def reset_sim(self, timeout_s: float = 10.0) -> None:
+        """The simulated plant back to its start: rebuilt from its scenario (off the loop's
+        thread), swapped in between two ticks with a fresh core in hold (the configuration it
+        runs is kept), the trajectory stopped, no current. The runtime's clock goes on."""
+        if self._sim_restart is None:
+            raise NotSimulated(
+                f"reset needs a simulated rig that can be rebuilt; this one is {self.plant_kind}"
+            )
+        if self._stopped or self._schedule is None:
+            raise RuntimeError("runtime is not running")
+        parts = await asyncio.to_thread(self._sim_restart)
+        future: asyncio.Future[None] = asyncio.get_running_loop().create_future()
+        item = (parts, future)
+        self._restart_slot.put(item)
+        try:
+            await asyncio.wait_for(asyncio.shield(future), timeout_s)
+        except TimeoutError:
+            if self._restart_slot.withdraw(item):
+                future.cancel()
+                raise
+            await asyncio.wait_for(future, ANSWER_GRACE_S)
+
+    async def inject_fault(self, name: str, duration_s: float) -> None:
+        """Fault injection (sim only): input ``name`` silent for ``duration_s``."""
+        try:
+            self._require_sim("inject_fault").silence_input(name, duration_s)
+        except TypeError as exc:
+            raise NotSimulated(str(exc)) from None
 
     # -- simulation controls (SimControls; applied by the tick, after the writes) ------------
 

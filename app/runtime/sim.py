@@ -16,11 +16,21 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Callable, Mapping
-from typing import Protocol, runtime_checkable
+from typing import Any, Literal, Protocol, runtime_checkable
 
 from app.runtime.api import PlantView, SimState
 from app.runtime.mailbox import Latest
-from controller.signals import RovCommand, RovSetpoint, RovThrust
+from controller.signals import (
+    FeederCommand,
+    FeederFeedback,
+    FlexSample,
+    RovCommand,
+    RovSetpoint,
+    RovThrust,
+    TetherStatus,
+    VehicleTelemetry,
+)
+from hardware.interfaces import LinkStatus
 
 
 class Trajectory(Protocol):
@@ -41,6 +51,13 @@ class SimulatedWorld(Protocol):
     def set_current(self, current_m_s: tuple[float, float, float]) -> None: ...
 
 
+@runtime_checkable
+class FaultableWorld(SimulatedWorld, Protocol):
+    """A world whose inputs can be silenced (:class:`ShiftedRig`)."""
+
+    def silence(self, name: str, until_s: float) -> None: ...
+
+
 def _default_trajectories() -> Mapping[str, Trajectory]:
     from controller.trajectories import TRAJECTORIES
 
@@ -59,6 +76,10 @@ def check_rov_command(command: RovCommand) -> None:
         for name in ("surge", "yaw", "sway"):
             if abs(getattr(command, name)) > 1.0:
                 raise ValueError(f"ROV thrust {name} must be within [-1, 1]")
+
+
+INPUTS = ("feeder", "flex", "vehicle")  # the inputs a fault can silence
+MAX_SILENCE_S = 60.0
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -90,6 +111,7 @@ class SimControls:
         self._plant_view = plant_view
         self._rov_slot: Latest[RovCommand | _TrajectoryStart] = Latest()
         self._current_slot: Latest[tuple[float, float, float]] = Latest()
+        self._fault_slot: Latest[tuple[str, float]] = Latest()
         # loop-side state (touched by the tick only)
         self._trajectory_name: str | None = None
         self._trajectory: Trajectory | None = None
@@ -118,6 +140,17 @@ class SimControls:
             raise ValueError(f"current must be three finite numbers, got {current_m_s!r}")
         self._current_slot.put((vec[0], vec[1], vec[2]))
 
+    def silence_input(self, name: str, duration_s: float) -> None:
+        """Fault injection: input ``name`` (feeder, flex, vehicle) reads nothing for
+        ``duration_s`` (0 < d <= 60 s) from the next tick on, as a link that died."""
+        if not isinstance(self._world, FaultableWorld):
+            raise TypeError("this simulated world cannot silence its inputs")
+        if name not in INPUTS:
+            raise ValueError(f"input must be one of {', '.join(INPUTS)}, got {name!r}")
+        if not math.isfinite(duration_s) or not 0.0 < duration_s <= MAX_SILENCE_S:
+            raise ValueError(f"duration_s must be in (0, {MAX_SILENCE_S:g}], got {duration_s!r}")
+        self._fault_slot.put((name, float(duration_s)))
+
     # -- the tick -----------------------------------------------------------------------------
 
     def apply(self, t_s: float) -> None:
@@ -135,6 +168,9 @@ class SimControls:
             command = self._trajectory.command_at(t_s - self._trajectory_start_s)
             self._rov_command = command
             self._world.drive(command)
+        has_f, fault = self._fault_slot.take()
+        if has_f and fault is not None and isinstance(self._world, FaultableWorld):
+            self._world.silence(fault[0], t_s + fault[1])
         has_c, current = self._current_slot.take()
         if has_c and current is not None:
             self._current_m_s = current
@@ -153,3 +189,106 @@ class SimControls:
     def plant_view(self) -> PlantView | None:
         """The plant's state now (a copy), or None when no view was given."""
         return self._plant_view() if self._plant_view is not None else None
+
+
+# -- the simulated rig as the runtime holds it: a plant that can be rebuilt, inputs that can
+#    be silenced (fault injection) ----------------------------------------------------------
+
+
+class _ShiftedDriver:
+    """One driver of a rebuilt plant: its samples re-stamped by the plant's start time on the
+    runtime's clock; silent (reads None, as a dead link) until ``silent_until_s``."""
+
+    def __init__(self, inner: Any, rig: ShiftedRig) -> None:
+        self.inner = inner
+        self._rig = rig
+        self.silent_until_s = -math.inf
+
+    def open(self) -> None:
+        self.inner.open()
+
+    def close(self) -> None:
+        self.inner.close()
+
+    def status(self) -> LinkStatus:
+        status: LinkStatus = self.inner.status()
+        return status
+
+    def _shift(self, sample: Any) -> Any:
+        if sample is None or self._rig.now_s < self.silent_until_s:
+            return None
+        if self._rig.offset_s == 0.0:
+            return sample
+        return dataclasses.replace(sample, t_s=sample.t_s + self._rig.offset_s)
+
+
+class _Feeder(_ShiftedDriver):
+    def read(self) -> FeederFeedback | None:
+        out: FeederFeedback | None = self._shift(self.inner.read())
+        return out
+
+    def write(self, command: FeederCommand) -> None:
+        self.inner.write(command)
+
+
+class _Flex(_ShiftedDriver):
+    def read(self) -> FlexSample | None:
+        out: FlexSample | None = self._shift(self.inner.read())
+        return out
+
+
+class _Vehicle(_ShiftedDriver):
+    def read(self) -> VehicleTelemetry | None:
+        out: VehicleTelemetry | None = self._shift(self.inner.read())
+        return out
+
+    def publish(self, status: TetherStatus) -> None:
+        self.inner.publish(status)
+
+
+class ShiftedRig:
+    """The simulated rig as the runtime holds it: ``ShiftedRig(rig, offset_s=0.0)``.
+
+    A plant rebuilt by a reset (:meth:`Runtime.reset_sim`) starts at its own t = 0 while the
+    runtime's clock goes on: ``offset_s`` is the runtime time of the plant's start; the physics
+    is advanced to ``t - offset_s`` and the samples are stamped ``t_s + offset_s`` (offset 0,
+    the first plant: the rig's own samples, unchanged). :meth:`silence` is the fault injection
+    of ``PUT /sim/fault``: one input reads nothing for a while, as a link that died."""
+
+    kind: Literal["sim", "hardware"] = "sim"
+
+    def __init__(self, rig: Any, offset_s: float = 0.0) -> None:
+        self.inner = rig
+        self.offset_s = float(offset_s)
+        self.now_s = -math.inf  # the runtime time of the current tick
+        self.feeder: Any = _Feeder(rig.feeder, self)
+        self.flex: Any = _Flex(rig.flex, self)
+        self.vehicle: Any = _Vehicle(rig.vehicle, self)
+        self.usv = rig.usv
+
+    @property
+    def plant(self) -> Any:
+        return self.inner.plant
+
+    def advance(self, t_s: float) -> None:
+        self.now_s = t_s
+        self.inner.advance(t_s - self.offset_s)
+
+    def open(self) -> None:
+        self.inner.open()
+
+    def close(self) -> None:
+        self.inner.close()
+
+    def drive(self, command: RovCommand) -> None:
+        self.inner.drive(command)
+
+    def set_current(self, current_m_s: tuple[float, float, float]) -> None:
+        self.inner.set_current(current_m_s)
+
+    def silence(self, name: str, until_s: float) -> None:
+        """Input ``name`` (feeder, flex, vehicle) reads nothing until runtime time ``until_s``."""
+        if name not in INPUTS:
+            raise ValueError(f"input must be one of {', '.join(INPUTS)}, got {name!r}")
+        driver: _ShiftedDriver = getattr(self, name)
+        driver.silent_until_s = until_s

@@ -458,9 +458,10 @@ def test_demo_hints_and_reset_simulation(server: dict[str, Any], browser: Any) -
     page.wait_for_function("() => window.tetherctl.state.length_m > 10.5", timeout=20000)
     page.click("#sim-reset")
     wait_text(page, "#sim-message", "reset simulation: accepted")
+    # the plant rebuilt at its start: 9 m out, the feeder in hold
     page.wait_for_function(
-        "() => { const s = window.tetherctl.state; return s.mode === 'length'"
-        " && Math.abs(s.target_length_m - 9.0) < 1e-6 && Math.abs(s.length_m - 9.0) < 0.05; }",
+        "() => { const s = window.tetherctl.state; return s.mode === 'hold'"
+        " && Math.abs(s.length_m - 9.0) < 0.02; }",
         timeout=20000,
     )
     sim = api(server, "GET", "/state").json()["sim"]

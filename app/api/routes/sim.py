@@ -1,11 +1,13 @@
-"""Simulation-only controls: drive the simulated ROV (set-points, thrust, a paper trajectory)
-and set the water current. On a hardware rig they answer 409 (`NotSimulated`)."""
+"""Simulation-only controls: drive the simulated ROV (set-points, thrust, a paper trajectory),
+set the water current, reset the plant to its start, silence an input (fault injection). On a
+hardware rig they answer 409 (`NotSimulated`)."""
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Literal
 
 from fastapi import APIRouter
+from pydantic import BaseModel, ConfigDict, Field
 
 from app.api.deps import ConsoleDep, OperatorDep
 from app.api.errors import InvalidValue
@@ -18,6 +20,8 @@ from app.api.schemas import (
     SimRovIn,
     ThrustIn,
 )
+from app.runtime.api import NotSimulated
+from app.runtime.sim import MAX_SILENCE_S
 from controller.commands import Mode, SetMode
 from controller.signals import RovSetpoint, RovThrust
 
@@ -86,23 +90,57 @@ async def put_current(body: SimCurrentIn, console: ConsoleDep, who: OperatorDep)
     "/reset",
     response_model=CommandOut,
     responses=RESPONSES,
-    summary="Back to the start: ROV stopped, no current, cable to the start length",
+    summary="Back to the start: the plant rebuilt from its scenario, the feeder in hold",
 )
 async def reset(console: ConsoleDep, who: OperatorDep) -> CommandOut:
-    """The demo's "reset simulation": the simulated ROV stops (its trajectory too), the water
-    current goes to zero, and the feeder hauls in or pays out to the length it started with
-    (length mode, the core's limits apply), through the one command path (lease, audit)."""
+    """The demo's "reset simulation", a true plant reset: the feeder to hold through the one
+    command path (the lease, the audit), then the simulated plant rebuilt from its scenario
+    (tether, V-system, ROV and feeder at their start: the start length, gap and ROV position),
+    the core afresh in hold (the configuration it runs is kept), no trajectory, no current.
+    The runtime's clock goes on. Refused (409) on a hardware rig, before anything changes."""
+    if console.runtime.latest().plant_kind != "sim":
+        exc = NotSimulated("reset needs a simulated rig; this one is hardware")
+        await console.audit.arecord(who, "sim.reset", None, False, 409, str(exc))
+        raise exc
+    result = await console.command(
+        who, "sim.reset", {"mode": "hold"}, SetMode(mode=Mode.HOLD, source=who.name)
+    )
     try:
-        console.lease.ensure(who)
-        depth = console.runtime.latest().status.depth_m
-        await console.runtime.drive_rov(
-            RovSetpoint(0.0, depth if depth is not None else 1.0, 0.0, 0.0)
-        )
-        await console.runtime.set_current((0.0, 0.0, 0.0))
+        await console.runtime.reset_sim()
     except Exception as exc:
         await console.audit.arecord(who, "sim.reset", None, False, 409, str(exc))
         raise
-    start_m = console.runtime.config().initial_length_m
-    cmd = SetMode(mode=Mode.LENGTH, target_length_m=start_m, source=who.name)
-    result = await console.command(who, "sim.reset", {"target_length_m": start_m}, cmd)
     return CommandOut(accepted=result.accepted, reason=result.reason, t_s=result.t_s)
+
+
+class SimFaultIn(BaseModel):
+    """A fault injected into the simulated plant's inputs."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    input: Literal["feeder", "flex", "vehicle"] = Field(
+        description="The input that falls silent (its link reads nothing), as a dead link."
+    )
+    duration_s: float = Field(gt=0.0, le=MAX_SILENCE_S, description="How long, in seconds.")
+
+
+@router.put(
+    "/fault",
+    response_model=SimAppliedOut,
+    responses=RESPONSES,
+    summary="Fault injection: one input of the simulated plant falls silent for a while",
+)
+async def put_fault(body: SimFaultIn, console: ConsoleDep, who: OperatorDep) -> SimAppliedOut:
+    """An input going stale, for drills and tests of the fail-safe: the core sees the link as
+    dead (its input ages grow) and holds the feeder, as with a real one."""
+    dump = body.model_dump(mode="json")
+    try:
+        console.lease.ensure(who)
+        await console.runtime.inject_fault(body.input, body.duration_s)
+    except ValueError as exc:
+        await console.audit.arecord(who, "sim.fault", dump, False, 422, str(exc))
+        raise InvalidValue(("input",), str(exc)) from None
+    except Exception as exc:
+        await console.audit.arecord(who, "sim.fault", dump, False, 409, str(exc))
+        raise
+    await console.audit.arecord(who, "sim.fault", dump, True, 200)
+    return SimAppliedOut(accepted=True, applied=dump)
