@@ -67,8 +67,11 @@ export function coreChanges(prev, s, recent, me) {
   }
   if (prev.mode !== s.mode && !explained) {
     if (s.mode === "release" && prev.mode !== "release") {
-      const stretched = (s.alarms || []).some((a) => a.code === "stretched");
-      out.push({ text: `auto-release by the controller${stretched ? ": the V-system was stretched" : ""}, paying out`, level: "critical", kind: "mode" });
+      // the core releases by itself for one reason only: the V stretched for release.stretched_time_s
+      // (its "stretched" alarm is raised only when no release can start, so it is rarely there)
+      const gap = typeof s.gap_m === "number" ? ` (gap ${s.gap_m.toFixed(2)} m)` : "";
+      const left = typeof s.release_remaining_m === "number" ? ` ${s.release_remaining_m.toFixed(1)} m` : "";
+      out.push({ text: `auto-release by the controller: the V-system was stretched${gap}, paying out${left}`, level: "critical", kind: "mode" });
     } else if (prev.mode === "release") {
       out.push({ text: `cable release finished → ${MODE(s.mode)}`, level: "info", kind: "mode" });
     } else if (s.mode === "hold" && !s.failsafe) {

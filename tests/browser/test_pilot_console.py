@@ -236,6 +236,71 @@ def test_core_decisions_are_announced_with_their_reason(
     page.context.close()
 
 
+def test_a_real_auto_release_is_announced_with_its_reason(
+    server: dict[str, Any], browser: Any
+) -> None:
+    """The live simulated plant: bob (the API) resets the simulation, sets length mode and
+    drives the ROV away; the feeder holds the length, the V stretches, and after
+    release.stretched_time_s the core releases cable by itself: the page says so and why."""
+    bob_lets_go(server)
+    page = open_console(browser, server)
+    assert api(server, "POST", "/sim/reset").status_code == 200
+    wait_text(page, "#announcements", "simulation reset by bob")
+    page.wait_for_function("() => window.tetherctl.state.mode === 'hold'", timeout=10000)
+    r = api(server, "PUT", "/mode", json={"mode": "length", "target_length_m": 9.0})
+    assert r.status_code == 200, r.text
+    away = {"kind": "setpoint", "surge_speed_m_s": 0.5, "depth_m": 1.0, "yaw_rad": 0.0,
+            "sway_speed_m_s": 0.0}  # fmt: skip
+    t0 = time.monotonic()
+    try:
+        # bob's client keeps driving (a silent client's lease expires: HOLD, no release)
+        while "auto-release by the controller" not in page.inner_text("#announcements"):
+            st = api(server, "GET", "/state").json()
+            assert time.monotonic() - t0 < 60, (st["mode"], st["gap_m"], st["length_m"])
+            assert api(server, "PUT", "/sim/rov", json=away).status_code == 200
+            page.wait_for_timeout(1000)
+        took_s = time.monotonic() - t0
+        first = page.inner_text("#announcements li:first-child")
+        assert "the V-system was stretched" in first, first
+        assert "critical" in (page.get_attribute("#announcements li:first-child", "class") or "")
+        assert api(server, "GET", "/state").json()["mode"] == "release"
+        page.screenshot(path=str(OUT / "pilot-auto-release.png"))
+    finally:
+        api(server, "PUT", "/sim/rov", json={"kind": "setpoint", "surge_speed_m_s": 0.0,
+            "depth_m": 1.0, "yaw_rad": 0.0, "sway_speed_m_s": 0.0})  # fmt: skip
+        api(server, "POST", "/sim/reset")
+        bob_lets_go(server)
+    print(f"\nauto-release announced {took_s:.1f} s after the ROV started away")
+    assert page.errors == []
+    page.context.close()
+
+
+def test_a_real_fail_safe_is_announced_with_the_stale_input(
+    server: dict[str, Any], browser: Any
+) -> None:
+    """The flex sensor of the live simulated plant falls silent (PUT /sim/fault): in gap mode
+    the core holds the feeder; the page announces the fail-safe with the stale input, then
+    that it cleared."""
+    bob_lets_go(server)
+    page = open_console(browser, server)
+    assert api(server, "PUT", "/mode", json={"mode": "gap"}).status_code == 200
+    page.wait_for_function("() => window.tetherctl.state.mode === 'gap'", timeout=10000)
+    page.wait_for_timeout(500)
+    r = api(server, "PUT", "/sim/fault", json={"input": "flex", "duration_s": 3.0})
+    assert r.status_code == 200, r.text
+    try:
+        wait_text(page, "#announcements", "FAIL-SAFE", timeout_s=10)
+        text = page.inner_text("#announcements")
+        assert "flex" in text.lower(), text  # the stale input is named
+        assert page.is_visible("#alarm-banner")
+        wait_text(page, "#announcements", "fail-safe cleared", timeout_s=15)
+    finally:
+        api(server, "POST", "/stop")
+        bob_lets_go(server)
+    assert page.errors == []
+    page.context.close()
+
+
 # --------------------------------------------------------------- defect 8: viewer
 
 
