@@ -6,6 +6,7 @@ console's default)."""
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Callable
 from typing import Any
@@ -87,3 +88,22 @@ def test_reset_restores_the_start_state(
         assert r.status_code == 200, r.text
         later = settled(client, 1.0)
         assert later["mode"] == "gap" and not later["failsafe"], later["alarms"]
+
+
+def test_reset_and_fault_are_refused_on_hardware(
+    settings_factory: Callable[..., Settings], tmp_path: Any
+) -> None:
+    """A hardware console (here: its rig file not written yet, whose core refuses every
+    command but STOP anyway, so this does not show the hold is skipped): 409, audited once."""
+    settings = settings_factory(plant="hardware", rig_config=tmp_path / "missing-rig.toml")
+    with TestClient(create_app(settings), base_url="http://127.0.0.1") as client:
+        wait_for(lambda: state(client)["t_s"] > 0.2)
+        r = client.post("/api/v1/sim/reset", headers=OP)
+        assert r.status_code == 409, r.text
+        r = client.put("/api/v1/sim/fault", json={"input": "flex", "duration_s": 1.0}, headers=OP)
+        assert r.status_code == 409, r.text
+        lines = [
+            json.loads(x) for x in (settings.data_dir / "audit.jsonl").read_text().splitlines()
+        ]
+        resets = [x for x in lines if x.get("action") == "sim.reset"]
+        assert len(resets) == 1 and resets[0]["accepted"] is False, resets  # refused, once
