@@ -2,6 +2,7 @@
 // elsewhere, another operator's command, a takeover, a lease that expired (feeder to HOLD),
 // and the core's own decisions (auto-release, fail-safe, back from a release).
 
+import { speaker } from "./alarms.js";
 import { $, ui } from "./store.js";
 
 const MODE = (m) => String(m || "?").replace(/_/g, " ").toUpperCase();
@@ -66,8 +67,11 @@ export function coreChanges(prev, s, recent, me) {
   }
   if (prev.mode !== s.mode && !explained) {
     if (s.mode === "release" && prev.mode !== "release") {
-      const stretched = (s.alarms || []).some((a) => a.code === "stretched");
-      out.push({ text: `auto-release by the controller${stretched ? ": the V-system was stretched" : ""}, paying out`, level: "critical", kind: "mode" });
+      // the core releases by itself for one reason only: the V stretched for release.stretched_time_s
+      // (its "stretched" alarm is raised only when no release can start, so it is rarely there)
+      const gap = typeof s.gap_m === "number" ? ` (gap ${s.gap_m.toFixed(2)} m)` : "";
+      const left = typeof s.release_remaining_m === "number" ? ` ${s.release_remaining_m.toFixed(1)} m` : "";
+      out.push({ text: `auto-release by the controller: the V-system was stretched${gap}, paying out${left}`, level: "critical", kind: "mode" });
     } else if (prev.mode === "release") {
       out.push({ text: `cable release finished → ${MODE(s.mode)}`, level: "info", kind: "mode" });
     } else if (s.mode === "hold" && !s.failsafe) {
@@ -87,6 +91,7 @@ export class Announcer {
     this.onCritical = onCritical;
     this.pending = []; // mode changes waiting for the event that may explain them
     setInterval(() => this.flush(), 250);
+    ui.announcer = this; // for the tests and the console's debugging (window.tetherctl)
     $("announce-clear").onclick = () => { $("announcements").innerHTML = ""; $("announce-box").hidden = true; };
   }
 
@@ -148,6 +153,9 @@ export class Announcer {
     ul.prepend(li);
     while (ul.children.length > 6) ul.lastChild.remove();
     $("announce-box").hidden = false;
-    if (a.level === "critical" && this.onCritical) this.onCritical(a);
+    if (a.level === "critical") {
+      speaker.say(a.text.replace(/→/g, "to").replace(/—/g, ","));
+      if (this.onCritical) this.onCritical(a);
+    }
   }
 }

@@ -236,6 +236,71 @@ def test_core_decisions_are_announced_with_their_reason(
     page.context.close()
 
 
+def test_a_real_auto_release_is_announced_with_its_reason(
+    server: dict[str, Any], browser: Any
+) -> None:
+    """The live simulated plant: bob (the API) resets the simulation, sets length mode and
+    drives the ROV away; the feeder holds the length, the V stretches, and after
+    release.stretched_time_s the core releases cable by itself: the page says so and why."""
+    bob_lets_go(server)
+    page = open_console(browser, server)
+    assert api(server, "POST", "/sim/reset").status_code == 200
+    wait_text(page, "#announcements", "simulation reset by bob")
+    page.wait_for_function("() => window.tetherctl.state.mode === 'hold'", timeout=10000)
+    r = api(server, "PUT", "/mode", json={"mode": "length", "target_length_m": 9.0})
+    assert r.status_code == 200, r.text
+    away = {"kind": "setpoint", "surge_speed_m_s": 0.5, "depth_m": 1.0, "yaw_rad": 0.0,
+            "sway_speed_m_s": 0.0}  # fmt: skip
+    t0 = time.monotonic()
+    try:
+        # bob's client keeps driving (a silent client's lease expires: HOLD, no release)
+        while "auto-release by the controller" not in page.inner_text("#announcements"):
+            st = api(server, "GET", "/state").json()
+            assert time.monotonic() - t0 < 60, (st["mode"], st["gap_m"], st["length_m"])
+            assert api(server, "PUT", "/sim/rov", json=away).status_code == 200
+            page.wait_for_timeout(1000)
+        took_s = time.monotonic() - t0
+        first = page.inner_text("#announcements li:first-child")
+        assert "the V-system was stretched" in first, first
+        assert "critical" in (page.get_attribute("#announcements li:first-child", "class") or "")
+        assert api(server, "GET", "/state").json()["mode"] == "release"
+        page.screenshot(path=str(OUT / "pilot-auto-release.png"))
+    finally:
+        api(server, "PUT", "/sim/rov", json={"kind": "setpoint", "surge_speed_m_s": 0.0,
+            "depth_m": 1.0, "yaw_rad": 0.0, "sway_speed_m_s": 0.0})  # fmt: skip
+        api(server, "POST", "/sim/reset")
+        bob_lets_go(server)
+    print(f"\nauto-release announced {took_s:.1f} s after the ROV started away")
+    assert page.errors == []
+    page.context.close()
+
+
+def test_a_real_fail_safe_is_announced_with_the_stale_input(
+    server: dict[str, Any], browser: Any
+) -> None:
+    """The flex sensor of the live simulated plant falls silent (PUT /sim/fault): in gap mode
+    the core holds the feeder; the page announces the fail-safe with the stale input, then
+    that it cleared."""
+    bob_lets_go(server)
+    page = open_console(browser, server)
+    assert api(server, "PUT", "/mode", json={"mode": "gap"}).status_code == 200
+    page.wait_for_function("() => window.tetherctl.state.mode === 'gap'", timeout=10000)
+    page.wait_for_timeout(500)
+    r = api(server, "PUT", "/sim/fault", json={"input": "flex", "duration_s": 3.0})
+    assert r.status_code == 200, r.text
+    try:
+        wait_text(page, "#announcements", "FAIL-SAFE", timeout_s=10)
+        text = page.inner_text("#announcements")
+        assert "flex" in text.lower(), text  # the stale input is named
+        assert page.is_visible("#alarm-banner")
+        wait_text(page, "#announcements", "fail-safe cleared", timeout_s=15)
+    finally:
+        api(server, "POST", "/stop")
+        bob_lets_go(server)
+    assert page.errors == []
+    page.context.close()
+
+
 # --------------------------------------------------------------- defect 8: viewer
 
 
@@ -306,6 +371,75 @@ def test_alarms_newest_first_with_consequence_severities_banner_and_sound(
     page.wait_for_timeout(2500)
     assert page.evaluate("() => window.__audio.started") == n  # muted: no more beeps
     page.context.close()
+
+
+# records what speechSynthesis is asked to say (headless Chromium has no voice to hear)
+SPEECH_SPY = """
+(() => {
+  window.__spoken = []; window.__speechCancelled = 0;
+  class Utterance { constructor(text) { this.text = text; } }
+  window.SpeechSynthesisUtterance = Utterance;
+  Object.defineProperty(window, 'speechSynthesis', { configurable: true, value: {
+    speak: (u) => { window.__spoken.push(u.text); },
+    cancel: () => { window.__speechCancelled += 1; },
+    speaking: false, pending: false,
+  } });
+})();
+"""
+
+
+def test_speech_for_critical_alarms_and_announcements_off_by_default_muted_by_mute(
+    server: dict[str, Any], browser: Any
+) -> None:
+    bob_lets_go(server)
+    context = browser.new_context()
+    context.add_init_script(AUDIO_SPY)
+    context.add_init_script(SPEECH_SPY)
+    page = context.new_page()
+    page.goto(server["base"] + f"/?token={OPERATOR}")
+    page.wait_for_selector("#link-status.pill-ok", timeout=20000)
+    page.wait_for_function("() => document.querySelectorAll('#mode-select option').length > 5")
+    page.evaluate("() => { window.tetherctl.telemetry.h.onFrame = () => {}; }")  # our alarms only
+    raise_alarm = """(t) => window.tetherctl.alarms.update([
+        { code: 'feeder_stale', severity: 'critical', message: 'Feeder held: silent', since_t_s: t },
+        { code: 'length_min', severity: 'warning', message: 'short', since_t_s: t },
+      ], { ...window.tetherctl.state, mode: 'gap', feeder_state: 'powered' })"""
+    announce = "(text) => window.tetherctl.announcer.add({ text, level: 'critical' })"
+    # off by default: a critical alarm and a critical announcement beep, nothing is said
+    assert not page.is_checked("#alarm-speak")
+    page.evaluate(raise_alarm, 1)
+    page.evaluate(announce, "STOP by bob → feeder HOLD")
+    page.wait_for_function("() => window.__audio.started > 0", timeout=3000)
+    page.wait_for_timeout(300)
+    assert page.evaluate("() => window.__spoken") == []
+
+    # on: the critical alarm is said (the warning is not), and a critical announcement
+    page.check("#alarm-speak")
+    page.evaluate(raise_alarm, 2)
+    page.evaluate(announce, "STOP by bob → feeder HOLD")
+    spoken = page.evaluate("() => window.__spoken")
+    assert len(spoken) == 2, spoken
+    assert "critical" in spoken[0] and "feeder link lost" in spoken[0].lower(), spoken
+    assert "short" not in " ".join(spoken)
+    assert spoken[1] == "STOP by bob to feeder HOLD", spoken
+
+    # muted: nothing more is said, and what was being said stops
+    page.click("#alarm-mute")
+    assert page.evaluate("() => window.__speechCancelled") >= 1
+    page.evaluate(raise_alarm, 3)
+    page.evaluate(announce, "bob took over control from you")
+    page.wait_for_timeout(300)
+    assert len(page.evaluate("() => window.__spoken")) == 2
+    # unmuted, then the toggle off: silent again (and remembered off for the next visit)
+    page.click("#alarm-mute")
+    page.uncheck("#alarm-speak")
+    page.evaluate(raise_alarm, 4)
+    page.evaluate(announce, "the control lease expired (silent) → feeder HOLD")
+    assert len(page.evaluate("() => window.__spoken")) == 2
+    page.reload()
+    page.wait_for_selector("#link-status.pill-ok", timeout=20000)
+    assert not page.is_checked("#alarm-speak")
+    context.close()
 
 
 # --------------------------------------------------------------- defects 10-12, 14
@@ -389,9 +523,10 @@ def test_demo_hints_and_reset_simulation(server: dict[str, Any], browser: Any) -
     page.wait_for_function("() => window.tetherctl.state.length_m > 10.5", timeout=20000)
     page.click("#sim-reset")
     wait_text(page, "#sim-message", "reset simulation: accepted")
+    # the plant rebuilt at its start: 9 m out, the feeder in hold
     page.wait_for_function(
-        "() => { const s = window.tetherctl.state; return s.mode === 'length'"
-        " && Math.abs(s.target_length_m - 9.0) < 1e-6 && Math.abs(s.length_m - 9.0) < 0.05; }",
+        "() => { const s = window.tetherctl.state; return s.mode === 'hold'"
+        " && Math.abs(s.length_m - 9.0) < 0.02; }",
         timeout=20000,
     )
     sim = api(server, "GET", "/state").json()["sim"]
