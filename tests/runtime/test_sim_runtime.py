@@ -355,7 +355,7 @@ def test_usv_follow_in_the_simulated_plant() -> None:
         usv_north = float(s.plant.usv_position_m[0])
         await rt.stop()
         assert "usv" in s.links
-        assert 3.0 <= min(offsets) and max(offsets) <= 8.0
+        assert min(offsets) >= 3.0 and max(offsets) <= 8.0
         assert max(errors) <= 0.15
         return float(np.mean(errors)), usv_north, states
 
