@@ -197,12 +197,15 @@ class SimControls:
 
 class _ShiftedDriver:
     """One driver of a rebuilt plant: its samples re-stamped by the plant's start time on the
-    runtime's clock; silent (reads None, as a dead link) until ``silent_until_s``."""
+    runtime's clock; silent until ``silent_until_s``: it keeps answering the last sample it
+    had, which ages, as a real driver does when its link dies (the driver contract: ``read()``
+    is None only when no sample ever arrived)."""
 
     def __init__(self, inner: Any, rig: ShiftedRig) -> None:
         self.inner = inner
         self._rig = rig
         self.silent_until_s = -math.inf
+        self._last: Any = None
 
     def open(self) -> None:
         self.inner.open()
@@ -215,11 +218,12 @@ class _ShiftedDriver:
         return status
 
     def _shift(self, sample: Any) -> Any:
-        if sample is None or self._rig.now_s < self.silent_until_s:
-            return None
-        if self._rig.offset_s == 0.0:
-            return sample
-        return dataclasses.replace(sample, t_s=sample.t_s + self._rig.offset_s)
+        if self._rig.now_s < self.silent_until_s:
+            return self._last  # silent: the newest sample before the silence, aging
+        if sample is not None and self._rig.offset_s != 0.0:
+            sample = dataclasses.replace(sample, t_s=sample.t_s + self._rig.offset_s)
+        self._last = sample
+        return sample
 
 
 class _Feeder(_ShiftedDriver):

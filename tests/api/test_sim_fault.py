@@ -27,8 +27,10 @@ def test_a_silent_input_fails_safe_and_recovers(settings_factory: Callable[..., 
         r = client.put("/api/v1/sim/fault", json=body, headers=OP)
         assert r.status_code == 200, r.text
         s = wait_for(lambda: (s := state(client))["failsafe"] and s, timeout_s=5)
-        assert s["ages"]["flex_s"] is None or s["ages"]["flex_s"] > 0.3, s["ages"]
-        assert any("flex" in a["code"] for a in s["alarms"]), s["alarms"]
+        # a dead link: the last sample ages (never "no sample has been received")
+        assert s["ages"]["flex_s"] is not None and s["ages"]["flex_s"] > 0.3, s["ages"]
+        stale = [a for a in s["alarms"] if a["code"] == "flex_stale"]
+        assert stale and "s old (limit 0.50 s)" in stale[0]["message"], s["alarms"]
         assert s["pwm_command"] == 0.0
         wait_for(lambda: not state(client)["failsafe"], timeout_s=10)
         assert state(client)["ages"]["flex_s"] < 0.3
