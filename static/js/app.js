@@ -24,7 +24,7 @@ import { $, say, ui } from "./store.js";
 import { showAges, showFrameAge, showGap, showLength, showMode, showRov, Trend } from "./dive.js";
 import { AlarmPanel } from "./alarms.js";
 import { Announcer } from "./announce.js";
-import { applyLimits, applyPermissions, makeCommand, showModeSelect, showTargets, wireCommands } from "./commands.js";
+import { applyLimits, applyPermissions, makeCommand, showModeSelect, showTargets, showUsv, wireCommands } from "./commands.js";
 import { refreshLease, showLease, wireLease } from "./lease.js";
 import { View3D } from "./viewer3d.js";
 import { showDiagnostics, showRate, wireViews } from "./setup.js";
@@ -56,6 +56,7 @@ function showState(s) {
   showRov(s);
   showAges(s, maxAges(), linkDown());
   showModeSelect(s.mode);
+  showUsv(s);
   ui.alarms.update(s.alarms, s);
   if (s.sim) $("trajectory-status").textContent = trajectoryText(s.sim);
   showDiagnostics(s);

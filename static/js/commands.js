@@ -85,6 +85,8 @@ export function wireCommands(command) {
   $("apply-gap").onclick = () => command("gap target", "PUT", "/targets", { gap_override_m: Number($("gap-override").value) });
   $("clear-gap").onclick = () => command("model gap target", "PUT", "/targets", { clear_gap_override: true });
   $("apply-speed").onclick = () => command("speed limit", "PUT", "/targets", { max_line_speed_m_s: Number($("speed-limit").value) });
+  $("usv-follow-on").onclick = () => command("USV follow", "PUT", "/usv/follow", { enabled: true });
+  $("usv-follow-off").onclick = () => command("USV hold", "PUT", "/usv/follow", { enabled: false });
 
   // cable release: arm, then confirm within release_confirm_s, else it disarms by itself
   const arm = $("release-arm");
@@ -115,6 +117,21 @@ export function wireCommands(command) {
       await command(`release ${length} m`, "POST", "/release", { length_m: length, speed_m_s: speed });
     };
   };
+}
+
+const USV_TEXT = { off: "NOT STEERED", holding: "HOLDING", following: "FOLLOWING", held: "HELD (stale input)" };
+
+/** The USV carrying the feeder (issue 14): shown only when there is one. */
+export function showUsv(s) {
+  const row = $("usv-row");
+  const state = s.usv_state || "none";
+  row.hidden = state === "none";
+  if (row.hidden) return;
+  const badge = $("usv-state");
+  badge.textContent = USV_TEXT[state] || state.toUpperCase();
+  badge.className = `state-badge usv usv-${state}`;
+  $("usv-offset").textContent = s.usv_offset_m === null || s.usv_offset_m === undefined
+    ? "offset —" : `offset ${fmt(s.usv_offset_m, 1)} m`;
 }
 
 /** Input bounds from the controller's configuration (what the core accepts, no more). */
