@@ -70,6 +70,8 @@ class SceneGeometry:
     has_vsystem: bool
     seabed_z_m: float
     label: str
+    usv: FloatArray | None = None  # (3,) the USV carrying the feeder (issue 14)
+    usv_yaw_rad: float = 0.0
 
 
 def estimated_v(gap_m: float, centre: FloatArray, arm_length_m: float = ARM_LENGTH_M) -> FloatArray:
@@ -98,6 +100,8 @@ def _plant_geometry(plant: PlantView, gap_m: float | None, seabed_depth_m: float
         rov=to_view(plant.rov_position_m)[0],
         rov_yaw_rad=float(plant.rov_yaw_rad),
         feeder=to_view(plant.feeder_position_m)[0],
+        usv=to_view(plant.usv_position_m)[0] if plant.usv_position_m is not None else None,
+        usv_yaw_rad=float(plant.usv_yaw_rad) if plant.usv_yaw_rad is not None else 0.0,
         gap_m=None if g is None else float(g),
         current_m_s=to_view(plant.current_m_s)[0],
         seabed_z_m=-seabed_depth_m,
@@ -456,6 +460,11 @@ class SceneView:
             h["rov"].position = tuple(g.rov)
             h["rov"].wxyz = yaw_to_wxyz(g.rov_yaw_rad)
             h["feeder"].position = tuple(g.feeder + np.array([0.0, 0.0, 0.15]))
+            if g.usv is not None:  # the hull under the feeder (issue 14)
+                if "usv" not in h:
+                    h["usv"] = s.add_box("/usv", color=(200, 200, 205), dimensions=(2.0, 1.0, 0.35))
+                h["usv"].position = tuple(g.usv + np.array([0.0, 0.0, 0.05]))
+                h["usv"].wxyz = yaw_to_wxyz(g.usv_yaw_rad)
             speed = float(np.linalg.norm(g.current_m_s))
             arrow = np.array(
                 [[[0.0, 3.0, -0.5], [0.0, 3.0, -0.5] + g.current_m_s * (3.0 / max(speed, 0.1))]],

@@ -92,6 +92,14 @@ class PlantView(Protocol):
     def feeder_position_m(self) -> FloatArray: ...
 
     @property
+    def usv_position_m(self) -> FloatArray | None:
+        """The USV carrying the feeder (issue 14): its centre; None with a fixed feeder."""
+        ...
+
+    @property
+    def usv_yaw_rad(self) -> float | None: ...
+
+    @property
     def true_gap_m(self) -> float | None: ...
 
     @property

@@ -89,6 +89,8 @@ class NoCurrent:
     rov_position_m: np.ndarray
     rov_yaw_rad: float
     feeder_position_m: np.ndarray
+    usv_position_m: np.ndarray | None
+    usv_yaw_rad: float | None
     true_gap_m: float | None
     pull_n: float
 
