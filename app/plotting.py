@@ -283,3 +283,73 @@ def plant_figure(path: str | Path, rows: Sequence[Mapping[str, float]], title: s
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
+
+
+# ------------------------------------------------------------------------------------------
+# the seabed survey (tetherctl evaluate --suite usv; issue 14)
+# ------------------------------------------------------------------------------------------
+
+SURVEY_COLOURS = {"fixed_feeder": "tab:red", "usv_follow": "tab:blue", "usv_hold": "tab:green"}
+
+
+def survey_figure(
+    path: str | Path,
+    pattern_ne_m: np.ndarray,
+    area_bounds_m: tuple[float, float, float, float],
+    runs: Mapping[str, Mapping[str, Any]],
+    swath_m: float,
+    title: str,
+) -> None:
+    """Top row: one plan view per mode (east right, north up): the survey area, the pattern,
+    the ROV's track and the USV's (or the anchored feeder's) track. Below, for
+    every mode: gap against gap mode's target, and the tether's pull on the ROV. ``runs``:
+    mode -> rov_ne_m, usv_ne_m (K, 2), t_s, gap_m, target_gap_m, pull_n, coverage_m2."""
+    plt = _pyplot()
+    from matplotlib.patches import Rectangle
+
+    modes = list(runs)
+    n_lo, n_hi, e_lo, e_hi = area_bounds_m
+    fig = plt.figure(figsize=(4.2 * max(len(modes), 2), 13))
+    grid = fig.add_gridspec(3, len(modes), height_ratios=(3.2, 1, 1))
+    plan0 = None
+    for i, mode in enumerate(modes):
+        r = runs[mode]
+        ax = fig.add_subplot(grid[0, i], sharex=plan0, sharey=plan0)
+        plan0 = plan0 or ax
+        ax.add_patch(
+            Rectangle((e_lo, n_lo), e_hi - e_lo, n_hi - n_lo, fill=False, ls=":", color="k", lw=0.8)
+        )
+        rov, usv = np.asarray(r["rov_ne_m"]), np.asarray(r["usv_ne_m"])
+        colour = SURVEY_COLOURS.get(mode, "tab:purple")
+        ax.plot(pattern_ne_m[:, 1], pattern_ne_m[:, 0], "--", color="grey", lw=0.8, label="pattern")
+        ax.plot(rov[:, 1], rov[:, 0], color=colour, lw=1.2, label="ROV")
+        ax.plot(usv[:, 1], usv[:, 0], color="k", lw=1.6, label="USV / feeder")
+        ax.plot(usv[:1, 1], usv[:1, 0], "ko", ms=4)
+        ax.set_title(f"{mode}: {r['coverage_m2']:.0f} m² covered", fontsize=10)
+        ax.set_xlabel("east (m)")
+        if i == 0:
+            ax.set_ylabel("north (m)")
+        ax.set_aspect("equal")
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="lower right", fontsize=7)
+    pull_top = max(float(np.nanmax(runs[m]["pull_n"])) for m in modes) * 1.5 + 1.0
+    for i, mode in enumerate(modes):
+        r = runs[mode]
+        colour = SURVEY_COLOURS.get(mode, "tab:purple")
+        ax = fig.add_subplot(grid[1, i])
+        ax.plot(r["t_s"], r["gap_m"], color=colour, lw=0.8, label="gap")
+        ax.plot(r["t_s"], r["target_gap_m"], "--", color="tab:orange", lw=0.8, label="target")
+        ax.set_ylabel("gap (m)")
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="lower right", fontsize=7)
+        ax = fig.add_subplot(grid[2, i])
+        ax.plot(r["t_s"], r["pull_n"], color=colour, lw=0.8)
+        ax.set_yscale("symlog", linthresh=2.0)
+        ax.set_ylim(0.0, pull_top)
+        ax.set_ylabel("pull on ROV (N)")
+        ax.set_xlabel("time (s)")
+        ax.grid(True, alpha=0.3)
+    fig.suptitle(f"{title} (swath {swath_m:g} m)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
