@@ -27,6 +27,7 @@ import numpy as np
 from app.evaluation.survey_plan import Guidance, Pattern, coverage_m2
 from controller import metrics
 from controller.commands import AlarmCode, Mode, SetMode, SetUsvFollow
+from controller.config import UsvFollowConfig
 
 SURVEY_MODES = ("fixed_feeder", "usv_follow", "usv_hold")
 DEFAULT_SURVEY_MODES = SURVEY_MODES
@@ -190,6 +191,16 @@ def survey_metrics(
     out["usv_net_displacement_m"] = float(np.hypot(*(usv[-1] - usv[0])))
     out["usv_excursion_max_m"] = float(np.hypot(*(usv - usv[0]).T).max())
     out["rov_path_m"] = _path_m(rov[:, :2])
+    # the core's own offset (status.usv_offset_m): the ROV from the USV's centre, horizontal
+    off = run["usv_offset_m"]
+    known = np.isfinite(off)
+    outer = UsvFollowConfig().outer_m
+    out["usv_offset_max_m"] = float(off[known].max()) if known.any() else math.nan
+    out["usv_offset_within_outer_fraction"] = (
+        metrics.time_mean(t, np.where(known & (off <= outer), 1.0, 0.0))
+        if known.any()
+        else math.nan
+    )
     offset = np.hypot(*(rov[:, :2] - run["feeder_xyz_m"][:, :2]).T)
     out["feeder_offset_max_m"] = float(offset.max())
     out["feeder_offset_mean_m"] = metrics.time_mean(t, offset)

@@ -47,6 +47,7 @@ TABLE_COLUMNS = (
     ("line_dragged_fraction", "line dragged", "{:.0%}"),
     ("usv_path_m", "USV path m", "{:.1f}"),
     ("usv_excursion_max_m", "USV from start max m", "{:.2f}"),
+    ("usv_offset_within_outer_fraction", "ROV ≤ 8 m from USV", "{:.0%}"),
     ("rov_path_m", "ROV path m", "{:.1f}"),
     ("track_error_rms_m", "track err RMS m", "{:.2f}"),
 )
