@@ -27,8 +27,9 @@ from app.evaluation.survey import (
     run_case,
     survey_metrics,
 )
-from app.evaluation.survey_plan import Guidance, Pattern
+from app.evaluation.survey_plan import Guidance, Pattern, coverage_m2
 from app.jsonable import to_jsonable
+from controller.config import ControllerConfig
 
 REPORT_FORMAT = "tetherctl.evaluation.survey.v1"
 CALM, WAVES = "survey", "survey_waves"
@@ -57,8 +58,11 @@ def _tf(v: bool) -> str:
     return "true" if v else "false"
 
 
-def survey_conclusions(runs: dict[str, dict[str, dict[str, float]]]) -> list[Conclusion]:
-    """The issue's claims for the survey, each from the numbers (None: a run is missing)."""
+def survey_conclusions(
+    runs: dict[str, dict[str, dict[str, float]]], reach_area_m2: float | None = None
+) -> list[Conclusion]:
+    """The issue's claims for the survey, each from the numbers (None: a run is missing).
+    ``reach_area_m2``: the part of the area within the anchored feeder's reach (evidence)."""
     calm = runs.get(CALM, {})
     f, u = calm.get("fixed_feeder"), calm.get("usv_follow")
     out: list[Conclusion] = []
@@ -77,7 +81,14 @@ def survey_conclusions(runs: dict[str, dict[str, dict[str, float]]]) -> list[Con
                 holds,
                 f"coverage {u['coverage_m2']:.0f} m² ({u['coverage_fraction']:.0%} of "
                 f"{u['area_m2']:.0f} m²) vs {f['coverage_m2']:.0f} m² "
-                f"({f['coverage_fraction']:.0%}), {ratio:.2f}x; peak pull "
+                f"({f['coverage_fraction']:.0%}), {ratio:.2f}x"
+                + (
+                    f" (at most {reach_area_m2:.0f} m² of the area is within the anchored "
+                    f"feeder's reach: {u['coverage_m2'] / reach_area_m2:.2f}x that)"
+                    if reach_area_m2
+                    else ""
+                )
+                + "; peak pull "
                 f"{u['pull_max_n']:.1f} N vs {f['pull_max_n']:.1f} N (mean "
                 f"{u['pull_mean_n']:.2f} vs {f['pull_mean_n']:.2f} N)",
             )
@@ -242,7 +253,10 @@ def evaluate_survey(
             )
             names.append(name)
     g = cases[0].guidance
-    meta = {
+    max_length = ControllerConfig().limits.max_length_m
+    reach = math.sqrt(max(max_length**2 - g.depth_m**2, 0.0))
+    reach_area = coverage_m2(np.zeros((1, 2)), pattern.area_bounds_m(), 2.0 * reach)
+    meta: dict[str, Any] = {
         "suite": "usv",
         "loop_hz": LOOP_HZ,
         "seed": cases[0].seed,
@@ -256,6 +270,11 @@ def evaluate_survey(
         "guidance": dataclasses.asdict(g),
         "duration_s": g.duration_s(pattern),
         "swath_m": SWATH_M,
+        "max_length_m": max_length,
+        # an upper bound for the anchored feeder: the survey area within the tether's
+        # horizontal reach of it at the survey depth (a disc of that radius, on the same grid)
+        "fixed_reach_m": reach,
+        "fixed_reach_area_m2": coverage_m2(np.zeros((1, 2)), pattern.area_bounds_m(), 2.0 * reach),
         "wave_height_m": max(c.wave_height_m for c in cases),
         "wave_period_s": cases[0].wave_period_s,
         "coverage": (
@@ -263,7 +282,7 @@ def evaluate_survey(
             "inside the survey area (the legs widened by half the spacing), on a 0.1 m grid"
         ),
     }
-    concl = survey_conclusions(runs)
+    concl = survey_conclusions(runs, reach_area)
     doc: dict[str, Any] = to_jsonable(
         {
             "format": REPORT_FORMAT,
@@ -281,7 +300,9 @@ def evaluate_survey(
         f"of {pattern.leg_length_m:g} m, {pattern.spacing_m:g} m apart, joined by half "
         f"circles ({pattern.length_m:.0f} m; survey area {pattern.area_m2:.0f} m²); guidance "
         f"{g.speed_m_s:g} m/s at {g.depth_m:g} m depth for {meta['duration_s']:.0f} s; "
-        f"tether 25 m from a feeder at the origin; gap mode in every run.\n"
+        f"tether {max_length:g} m from a feeder at the origin (horizontal reach "
+        f"{reach:.1f} m at that depth: {reach_area:.0f} m² of the area); gap "
+        "mode in every run.\n"
     )
     md.append(
         f"Coverage: {meta['coverage']}. `fixed_feeder`: the feeder anchored at the origin; "
