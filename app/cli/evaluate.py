@@ -81,7 +81,12 @@ def add_parser(subparsers: Any) -> None:
         metavar="M",
         help="--suite usv: each leg's length in metres (default 70)",
     )
-    parser.add_argument("--seed", type=int, default=0, help="plant seed (sensor noise)")
+    parser.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        help="plant seed (sensor noise; with --suite usv also the waves)",
+    )
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.add_argument(
