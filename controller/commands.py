@@ -41,6 +41,8 @@ class AlarmCode(enum.StrEnum):
     GAP_OUT_OF_RANGE = "gap_out_of_range"  # flex signal outside the calibrated range
     USV_HELD = "usv_held"  # usv_follow on, an input stale: the USV holds position
     LINE_DRAGGED = "line_dragged"  # the ROV pulls the line out faster than the feeder's target
+    # gap mode without a usable flex reading, on its grace: the ROV speed and the tension guard
+    GAP_DEGRADED = "gap_degraded"
 
 
 class Severity(enum.StrEnum):

@@ -313,6 +313,11 @@ class GapTargets:
     # speed does not ask for a gap the V-system cannot reach at once. 0 disables.
     target_tau_s: Annotated[float, Interval(ge=0.0, le=30.0)] = 1.5
     still_payout_deadband_m: Annotated[float, Interval(ge=0.0, le=1.0)] = 0.15
+    # Gap mode with the flex stale or invalid: instead of holding at once, follow the ROV's
+    # speed (plus the tension guard, tension.stretched_n) for at most this long, then hold.
+    # A budget: each second without a usable gap spends one, each second with one earns one
+    # back. 0 (default) holds at once, as before (docs/control.md "Two measurements").
+    flex_grace_s: Annotated[float, Interval(ge=0.0, le=3.0)] = 0.0
 
     def __post_init__(self) -> None:
         p = "gap."
@@ -384,6 +389,14 @@ class TensionConfig:
     no_load_current_a: Annotated[float, Interval(ge=0.0, le=100.0)] = 0.15
     # T_1c, the feeder's constant resistance (Section 3.3)
     friction_n: Annotated[float, Interval(ge=0.0, le=1000.0)] = 0.03
+    # The tension guard (docs/control.md "Two measurements: flex and tension"): an estimate
+    # above stretched_n says the V-system is stretched (the simulated plant: at most 0.35 N in
+    # steady gap control, over 1.3 N once the gap passes 1.16 m). With the flex trimmed at its
+    # high end, or gap mode running on its grace (gap.flex_grace_s), the feeder then pays out
+    # payout_gain_m_s_n per newton above it, at most max_extra_m_s more. Gain 0 disables.
+    stretched_n: Annotated[float, Interval(gt=0.0, le=50.0)] = 1.0
+    payout_gain_m_s_n: Annotated[float, Interval(ge=0.0, le=1.0)] = 0.0
+    max_extra_m_s: Annotated[float, Interval(ge=0.0, le=LINE_SPEED_MAX_M_S)] = 0.5
 
     def __post_init__(self) -> None:
         check_declared(self, "tension.")

@@ -204,6 +204,9 @@ class Measurements:
     usv_towards_rov_m_s: float | None = None
     usv: UsvTelemetry | None = None  # the newest USV sample, as received (usv_follow judges it)
     vehicle: VehicleTelemetry | None = None  # the newest vehicle sample, as received
+    # line tension from the motor current (controller.feeder.tension_estimate_n), only from a
+    # fresh, plausible sample with the motor powered since the last tick (else None)
+    tension_n: float | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -217,6 +220,16 @@ class ReleaseWatch:
 
 
 @dataclass(frozen=True, slots=True)
+class FlexGrace:
+    """Phase 4, gap mode without a usable gap (flex stale or invalid) and a grace configured
+    (``gap.flex_grace_s``): running on the ROV's speed and the tension guard, or why not."""
+
+    active: bool  # the feeder follows the ROV's speed instead of holding
+    left_s: float  # grace left after this tick
+    why_not: str = ""  # when not active: why the feeder holds (for the alarm)
+
+
+@dataclass(frozen=True, slots=True)
 class Targets:
     """Phase 4: what the drive phase is asked to do."""
 
@@ -226,6 +239,8 @@ class Targets:
     request_m_s: float  # the outer loop's line speed (0 when held, free or braked)
     max_speed_m_s: float  # configured limit, or the operator's when lower
     limits: LengthLimitVerdict  # caps from the deployed-length limits
+    grace: FlexGrace | None = None  # gap mode without a usable gap, a grace configured
+    extra_m_s: float = 0.0  # the tension guard's extra payout, included in request_m_s
 
 
 # ---------------------------------------------------------------------------- state records
@@ -288,6 +303,14 @@ class _DragState:
 
 
 @dataclass(slots=True)
+class _GraceState:
+    """The grace budget of gap mode without a usable gap (``gap.flex_grace_s``): seconds
+    spent, earned back while the gap is usable."""
+
+    spent_s: float = 0.0
+
+
+@dataclass(slots=True)
 class _ReleaseState:
     run: ReleaseRun | None = None
     stretched_since_t_s: float | None = None
@@ -326,6 +349,7 @@ class FeederController:
         self._brake = _BrakeState()
         self._drag = _DragState()
         self._release = _ReleaseState()
+        self._grace = _GraceState()
         self._alarm_since: dict[AlarmCode, float] = {}
         self._limit_override = False
         self._usv = UsvFollower(config.usv)
@@ -483,6 +507,37 @@ class FeederController:
             usv_towards_rov_m_s=towards,
             usv=usv,
             vehicle=veh,
+            tension_n=self._tension_n(fb, feeder_fresh and problem is None, v_meas),
+        )
+
+    def _tension_n(self, fb: FeederFeedback | None, usable: bool, v_meas: float) -> float | None:
+        """The line tension from the motor current (controller.feeder.tension_estimate_n) when
+        it means something: the estimate on, a fresh, plausible sample without fault bits,
+        a finite current, and the motor powered since the last tick (neither braked nor
+        free-wheeling, the board's brake off): a braked or unpowered motor carries no current
+        that says anything of the line."""
+        tc = self._cfg.tension
+        b = self._brake
+        if (
+            not tc.enabled
+            or fb is None
+            or not usable
+            or self._feeder.implausible is not None
+            or b.braked
+            or b.free_wheeling
+            or fb.brake_engaged
+        ):
+            return None
+        current = fb.motor_current_a
+        if not isinstance(current, int | float) or not math.isfinite(current):
+            return None
+        return tension_estimate_n(
+            float(current),
+            v_meas,
+            self._cfg.feeder.wheel_radius_m,
+            tc.torque_constant_n_m_a,
+            tc.no_load_current_a,
+            tc.friction_n,
         )
 
     def _measure_feeder(self, fb: FeederFeedback) -> float:
@@ -821,10 +876,11 @@ class FeederController:
         )
         if mode == Mode.GAP and self._targets.gap_override_m is None and cfg.gap.target_tau_s > 0:
             target_gap = self._shape_target(target_gap, gap, m.dt_s)
+        grace = self._flex_grace(mode, m)
         failsafe = (
             self._feeder.stall.latched
             or not m.feeder_ok
-            or (mode in GAP_MODES and gap is None)
+            or (mode in GAP_MODES and gap is None and not (grace is not None and grace.active))
             or (mode in VEHICLE_MODES and m.rov_command_m_s is None)
         )
         vmax = lim.max_line_speed_m_s
@@ -842,7 +898,50 @@ class FeederController:
         # the outer loops run only when they drive the motor (the hybrid gate keeps time)
         powered = not failsafe and mode not in FREE_MODES and mode not in BRAKED_MODES
         request = self._outer(mode, m, target_gap) if powered else 0.0
-        return Targets(mode, target_gap, failsafe, request, vmax, limits)
+        extra = 0.0
+        if powered and mode == Mode.GAP:
+            # the tension guard: the flex cannot say how stretched the V is beyond its range
+            # (trimmed at the high end), or says nothing (on the grace); the tension can
+            trimmed_high = gap is not None and not self._flex.in_range and gap > target_gap
+            if trimmed_high or gap is None:
+                extra = self._tension_extra_m_s(m.tension_n)
+        return Targets(mode, target_gap, failsafe, request + extra, vmax, limits, grace, extra)
+
+    def _flex_grace(self, mode: Mode, m: Measurements) -> FlexGrace | None:
+        """Gap mode without a usable gap (docs/control.md "Two measurements: flex and
+        tension"): follow the ROV's speed for at most ``gap.flex_grace_s`` (a budget: spent
+        while the gap is unusable, earned back while it is usable), and only with the two
+        other measurements, the ROV's speed and a tension estimate. None: no grace
+        configured, not gap mode, or the gap is usable; inactive: hold, as without a grace."""
+        budget = self._cfg.gap.flex_grace_s
+        g = self._grace
+        if m.gap_m is not None:
+            g.spent_s = max(g.spent_s - m.dt_s, 0.0)
+            return None
+        if mode != Mode.GAP or budget <= 0.0:
+            return None
+        left = max(budget - g.spent_s, 0.0)
+        if not m.feeder_ok or self._feeder.stall.latched:
+            return FlexGrace(False, left, "the feeder feedback is unusable")
+        if g.spent_s + m.dt_s > budget + 1e-9:
+            g.spent_s = budget
+            return FlexGrace(False, 0.0, f"its {budget:.2f} s grace is spent")
+        if m.rov_speed_m_s is None:
+            return FlexGrace(False, left, "no ROV speed to follow instead")
+        if m.tension_n is None and not self._drag.yielding:  # yielding: dragged, so taut
+            return FlexGrace(
+                False, left, "no tension estimate to guard it (the motor is not powered)"
+            )
+        g.spent_s += m.dt_s
+        return FlexGrace(True, max(budget - g.spent_s, 0.0))
+
+    def _tension_extra_m_s(self, tension_n: float | None) -> float:
+        """The tension guard's extra payout: ``tension.payout_gain_m_s_n`` per newton of the
+        estimate above ``tension.stretched_n``, at most ``tension.max_extra_m_s``."""
+        tc = self._cfg.tension
+        if tension_n is None or tension_n <= tc.stretched_n:
+            return 0.0
+        return min(tc.payout_gain_m_s_n * (tension_n - tc.stretched_n), tc.max_extra_m_s)
 
     def _shape_target(self, model_target_m: float, gap: float | None, dt: float) -> float:
         """Gap mode: the model's target through a first-order low-pass (tau = target_tau_s),
@@ -892,12 +991,16 @@ class FeederController:
         g = self._cfg.gains
         gap = m.gap_m
         rov_speed, rov_cmd = m.rov_speed_m_s, m.rov_command_m_s
+        # the USV closing in on the ROV slackens the tether at its speed: haul that in
+        towards = m.usv_towards_rov_m_s
+        usv_ff = self._cfg.usv.feedforward * towards if towards is not None else 0.0
+        if mode == Mode.GAP and gap is None and rov_speed is not None:
+            # on the grace (the only way here unheld): the line follows the ROV, the gap
+            # loop's steady state (the tension guard is added by the caller)
+            return rov_speed - usv_ff
         if mode == Mode.GAP and gap is not None:
             gc = self._cfg.gap
             still = rov_speed is not None and abs(rov_speed) < gc.still_speed_m_s
-            # the USV closing in on the ROV slackens the tether at its speed: haul that in
-            towards = m.usv_towards_rov_m_s
-            usv_ff = self._cfg.usv.feedforward * towards if towards is not None else 0.0
             return (
                 gap_speed_m_s(
                     gap,
@@ -1195,6 +1298,25 @@ class FeederController:
         if back == Mode.LENGTH:
             self._targets.length_m = length_m  # keep the released cable
 
+    def _grace_message(self, m: Measurements, tg: Targets, flex_why: str) -> str:
+        """GAP_DEGRADED: what gap mode runs on instead of the gap, and for how long."""
+        tc = self._cfg.tension
+        grace = tg.grace
+        left = grace.left_s if grace is not None else 0.0
+        rov = m.rov_speed_m_s if m.rov_speed_m_s is not None else 0.0
+        tension = m.tension_n if m.tension_n is not None else 0.0
+        if tg.extra_m_s > 0.0:
+            guard = (
+                f"plus {tg.extra_m_s:.2f} m/s more for a tension estimate of {tension:.2f} N "
+                f"(stretched above {tc.stretched_n:.2f} N)"
+            )
+        else:
+            guard = f"tension estimate {tension:.2f} N (stretched above {tc.stretched_n:.2f} N)"
+        return (
+            f"Gap mode without the gap ({flex_why}): the feeder follows the ROV's speed "
+            f"({rov:+.2f} m/s), {guard}; it holds in {left:.2f} s unless the flex returns."
+        )
+
     def _alarms(
         self, m: Measurements, tg: Targets, watch: ReleaseWatch, usv: UsvDecision
     ) -> tuple[Alarm, ...]:
@@ -1231,32 +1353,41 @@ class FeederController:
                     f"command to clear.",
                 )
             )
-        if mode in GAP_MODES:
-            if not v.flex_fresh:
+        grace = tg.grace
+        if mode in GAP_MODES and gap is None:
+            flex_why = (
+                describe_age("flex", v.flex_age_s, st.flex_max_age_s)
+                if not v.flex_fresh
+                else f"the flex reading is invalid ({self._flex.reason or 'no gap'})"
+            )
+            if grace is not None and grace.active:
                 active.append(
-                    (
-                        AlarmCode.FLEX_STALE,
-                        Severity.CRITICAL,
-                        f"Feeder held ({mode.value} mode needs the gap): "
-                        f"{describe_age('flex', v.flex_age_s, st.flex_max_age_s)}.",
-                    )
+                    (AlarmCode.GAP_DEGRADED, Severity.WARNING, self._grace_message(m, tg, flex_why))
                 )
-            elif gap is None:
-                active.append(
-                    (
-                        AlarmCode.GAP_OUT_OF_RANGE,
-                        Severity.CRITICAL,
-                        f"Feeder held ({mode.value} mode needs the gap): the flex reading is "
-                        f"invalid ({self._flex.reason or 'no gap'}).",
-                    )
-                )
+            else:
+                # exactly as without a grace; with one, why it could not bridge the gap
+                why_not = f"; no grace: {grace.why_not}" if grace is not None else ""
+                if not v.flex_fresh:
+                    code = AlarmCode.FLEX_STALE
+                    msg = f"Feeder held ({mode.value} mode needs the gap): {flex_why}{why_not}."
+                else:
+                    code = AlarmCode.GAP_OUT_OF_RANGE
+                    msg = f"Feeder held ({mode.value} mode needs the gap): {flex_why}{why_not}."
+                active.append((code, Severity.CRITICAL, msg))
         if v.flex_fresh and gap is not None and not self._flex.in_range:
+            guard = (
+                f" The tension estimate ({m.tension_n:.2f} N, above "
+                f"{cfg.tension.stretched_n:.2f} N) says the V-system is stretched: the feeder "
+                f"pays out {tg.extra_m_s:.2f} m/s more."
+                if tg.extra_m_s > 0.0 and m.tension_n is not None
+                else ""
+            )
             active.append(
                 (
                     AlarmCode.GAP_OUT_OF_RANGE,
                     Severity.WARNING,
                     "The flex signal is outside the calibrated range (trimmed); the gap shown "
-                    "is the range's end.",
+                    f"is the range's end.{guard}",
                 )
             )
         if mode in VEHICLE_MODES and not v.vehicle_fresh:
