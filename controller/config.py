@@ -393,9 +393,10 @@ class TensionConfig:
     # above stretched_n says the V-system is stretched (the simulated plant: at most 0.35 N in
     # steady gap control, over 1.3 N once the gap passes 1.16 m). With the flex trimmed at its
     # high end, or gap mode running on its grace (gap.flex_grace_s), the feeder then pays out
-    # payout_gain_m_s_n per newton above it, at most max_extra_m_s more. Gain 0 disables.
+    # payout_gain_m_s_n per newton above it, at most max_extra_m_s more. Gain 0 disables; 0.2
+    # holds a 0.5 m/s ROV at 2.6 N instead of dragging the line (22.5 N peak, then 4.8 N).
     stretched_n: Annotated[float, Interval(gt=0.0, le=50.0)] = 1.0
-    payout_gain_m_s_n: Annotated[float, Interval(ge=0.0, le=1.0)] = 0.0
+    payout_gain_m_s_n: Annotated[float, Interval(ge=0.0, le=1.0)] = 0.2
     max_extra_m_s: Annotated[float, Interval(ge=0.0, le=LINE_SPEED_MAX_M_S)] = 0.5
 
     def __post_init__(self) -> None:

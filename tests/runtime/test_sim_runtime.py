@@ -318,3 +318,54 @@ def test_the_rov_outrunning_the_feeder_is_not_hauled_against() -> None:
         assert abs(s.status.line_speed_m_s) <= 0.06  # back under the operator's 0.05 m/s
 
     asyncio.run(main())
+
+
+def test_a_2_s_flex_dropout_on_the_linear_trajectory_runs_on_the_grace() -> None:
+    """Issue 14, two measurements (docs/control.md "Two measurements: flex and tension"): the
+    flex goes silent for 2 s at t = 10 s of the linear trajectory (ROV out at 25 % thrust).
+    Without a grace the feeder holds for 1.5 s and the V opens against the brake (gap
+    0.77 -> 1.12 m, pull 0.82 N); with ``gap.flex_grace_s`` = 2 s it follows the ROV's speed,
+    never held, GAP_DEGRADED warning, the gap within 0.1 m of where it was, a lower pull."""
+    from controller.config import ControllerConfig
+
+    async def run(grace_s: float) -> tuple[float, float, set[AlarmCode], int]:
+        base = ControllerConfig()
+        cfg = dataclasses.replace(base, gap=dataclasses.replace(base.gap, flex_grace_s=grace_s))
+        scenario = default_scenario(**_scenario_changes("linear", "gap"), seed=0)
+        rt = build_sim_runtime(
+            scenario=scenario, seed=0, loop_hz=LOOP_HZ, clock=LockstepClock(), config=cfg
+        )
+        flex = GatedFlex(rt.rig.flex)
+        rt.rig.flex = flex  # type: ignore[misc]
+        await start_in_mode(rt, Mode.GAP, "linear")
+        before: list[float] = []
+        window: list[Any] = []
+        while rt.latest().t_s < 14.0:
+            t = rt.latest().t_s
+            flex.silent = 10.0 <= t < 12.0
+            s = await rt.run_ticks(1)
+            assert s.plant is not None and s.plant.true_gap_m is not None
+            if 9.5 <= s.t_s < 10.0:
+                before.append(s.plant.true_gap_m)
+            elif s.t_s >= 10.0:
+                window.append(s)
+        await rt.stop()
+        gap0 = sum(before) / len(before)
+        dev = max(abs(s.plant.true_gap_m - gap0) for s in window)
+        pull = max(s.plant.pull_n for s in window)
+        codes = {a.code for s in window for a in s.status.alarms}
+        return dev, pull, codes, sum(1 for s in window if s.status.failsafe)
+
+    held_dev, held_pull, held_codes, held_ticks = asyncio.run(run(0.0))
+    dev, pull, codes, failsafe_ticks = asyncio.run(run(2.0))
+    print(
+        f"\n2 s flex dropout, linear, t = 10 s: hold (today) {held_ticks / LOOP_HZ:.2f} s held, "
+        f"gap moved {held_dev:.3f} m, pull {held_pull:.2f} N; grace 2 s: "
+        f"{failsafe_ticks / LOOP_HZ:.2f} s held, gap moved {dev:.3f} m, pull {pull:.2f} N"
+    )
+    assert held_ticks > 0.4 * 2.0 * LOOP_HZ and AlarmCode.FLEX_STALE in held_codes
+    assert held_dev > 0.25  # the test can fail: holding lets the V open
+    assert failsafe_ticks == 0
+    assert AlarmCode.GAP_DEGRADED in codes and AlarmCode.FLEX_STALE not in codes
+    assert dev <= 0.1
+    assert pull < held_pull

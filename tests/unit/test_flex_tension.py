@@ -36,11 +36,7 @@ HOLD = FeederCommand.hold()
 FLEX_END_M = 1.178  # the flex's calibrated high end (the demo rig's)
 GRACE_S = 2.0
 BASE = ControllerConfig(gap=GapTargets(target_tau_s=0.0))  # the model's target unshaped
-GRACE = replace(
-    BASE,
-    gap=replace(BASE.gap, flex_grace_s=GRACE_S),
-    tension=replace(BASE.tension, payout_gain_m_s_n=0.2),
-)
+GRACE = replace(BASE, gap=replace(BASE.gap, flex_grace_s=GRACE_S))
 
 
 class ConstantModel:
