@@ -13,7 +13,9 @@ the next (as ros2_controllers' ``update_and_write_commands``):
 3. supervise release (:class:`ReleaseWatch`): release completion and auto-release (V-system
    stretched for ``release.stretched_time_s``);
 4. target (:class:`Targets`): the mode's target gap, the fail-safe verdict, the outer loop's
-   requested line speed (controller.modes), the speed bound and the length caps;
+   requested line speed (controller.modes), the speed bound and the length caps; in gap mode
+   the grace without a usable gap (:class:`FlexGrace`) and the tension guard (docs/control.md
+   "Two measurements: flex and tension");
 5. drive: hold (brake, PWM 0), free-wheel, or acceleration limit -> PI speed loop -> bounded,
    low-pass filtered, rate-limited PWM (controller.feeder.SpeedLoop);
 6. report: status, alarms and the TetherStatus for the vehicle link;
@@ -103,6 +105,7 @@ from controller.usv import NO_USV, UsvDecision, UsvFollower, UsvState, usv_speed
 
 __all__ = [
     "FeederController",
+    "FlexGrace",
     "GapReading",
     "GapSensor",
     "Measurements",
@@ -1367,12 +1370,8 @@ class FeederController:
             else:
                 # exactly as without a grace; with one, why it could not bridge the gap
                 why_not = f"; no grace: {grace.why_not}" if grace is not None else ""
-                if not v.flex_fresh:
-                    code = AlarmCode.FLEX_STALE
-                    msg = f"Feeder held ({mode.value} mode needs the gap): {flex_why}{why_not}."
-                else:
-                    code = AlarmCode.GAP_OUT_OF_RANGE
-                    msg = f"Feeder held ({mode.value} mode needs the gap): {flex_why}{why_not}."
+                code = AlarmCode.FLEX_STALE if not v.flex_fresh else AlarmCode.GAP_OUT_OF_RANGE
+                msg = f"Feeder held ({mode.value} mode needs the gap): {flex_why}{why_not}."
                 active.append((code, Severity.CRITICAL, msg))
         if v.flex_fresh and gap is not None and not self._flex.in_range:
             guard = (
