@@ -68,8 +68,9 @@ def add_parser(subparsers: Any) -> None:
         type=float,
         default=0.0,
         metavar="HS",
-        help="--suite usv: also run the USV modes in waves of significant height HS metres "
-        "(default 0: calm only)",
+        help="--suite usv: also run the USV modes in waves of significant height HS metres, "
+        "and the paper's three trajectories on the USV in those waves against the fixed "
+        "feeder (default 0: calm only)",
     )
     parser.add_argument(
         "--legs", type=int, default=None, help="--suite usv: the pattern's legs (default 4)"
@@ -152,12 +153,21 @@ def run_survey_suite(args: argparse.Namespace) -> int:
         raise UsageError("--trajectories: not with --suite usv (the survey has its own pattern)")
     cases = survey_plan(args.modes, args.waves, args.legs, args.leg_length, args.seed)
     result = evaluate_survey(
-        args.out, cases, jobs=args.jobs, figures=not args.no_figures, progress=not args.quiet
+        args.out,
+        cases,
+        jobs=args.jobs,
+        figures=not args.no_figures,
+        progress=not args.quiet,
+        paper_waves_m=args.waves if args.waves > 0.0 else None,
     )
     if args.json:
         print_json(result["report"])
         return 0
     print(survey_markdown(result["runs"]))
+    if result["paper_trajectories"]:
+        from app.evaluation.usv_trajectories import trajectories_markdown
+
+        print(trajectories_markdown(result["paper_trajectories"]))
     for c in result["conclusions"]:
         verdict = {True: "TRUE", False: "FALSE", None: "n/a"}[c.holds]
         print(f"[{verdict}] {c.claim}: {c.evidence}")

@@ -12,7 +12,7 @@ import numpy as np
 
 from app.evaluation.cases import LOOP_EVERY, LOOP_HZ, UNTETHERED, scenario_changes
 from controller import metrics
-from controller.commands import Mode, SetMode
+from controller.commands import Mode, SetMode, SetUsvFollow
 from controller.trajectories import TRAJECTORIES, Trajectory
 
 _TABLE: Any = None
@@ -58,14 +58,25 @@ def ticks_of(trajectory: Trajectory) -> int:
     return round(trajectory.duration_s * LOOP_HZ) + 1
 
 
-async def run_tethered(trajectory: str, mode: str, seed: int) -> dict[str, np.ndarray]:
-    """The product on one trajectory in one mode: the series of every tick."""
+async def run_tethered(
+    trajectory: str, mode: str, seed: int, usv_wave_height_m: float | None = None
+) -> dict[str, np.ndarray]:
+    """The product on one trajectory in one mode: the series of every tick.
+    ``usv_wave_height_m``: the feeder rides the default simulated USV, usv_follow on, in
+    JONSWAP waves of that significant height (peak period 3 s; issue 14); None: the fixed
+    feeder of the paper."""
     from app.runtime.clock import LockstepClock
     from app.runtime.factory import build_sim_runtime, default_scenario
 
     traj = TRAJECTORIES[trajectory]
     table = _gap_table()
-    scenario = default_scenario(**scenario_changes(trajectory, mode), seed=seed)
+    changes = scenario_changes(trajectory, mode)
+    if usv_wave_height_m is not None:
+        from hardware.sim.params import UsvParams, WaveParams
+
+        waves = WaveParams(significant_height_m=usv_wave_height_m, peak_period_s=3.0, seed=seed)
+        changes["usv"] = UsvParams(waves=waves)
+    scenario = default_scenario(**changes, seed=seed)
     rt = build_sim_runtime(
         scenario=scenario, seed=seed, loop_hz=LOOP_HZ, clock=LockstepClock(), gap_table=table
     )
@@ -112,6 +123,8 @@ async def run_tethered(trajectory: str, mode: str, seed: int) -> dict[str, np.nd
     # spoken); the mode and the trajectory start at tick 1
     await rt.run_ticks(1)
     answer = rt.post(SetMode(Mode(mode), source="evaluate"))
+    if usv_wave_height_m is not None:
+        rt.post(SetUsvFollow(True, source="evaluate"))
     await rt.start_trajectory(trajectory)
     await rt.run_ticks(ticks_of(traj))
     await rt.stop()

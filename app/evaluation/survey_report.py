@@ -206,9 +206,13 @@ def evaluate_survey(
     jobs: int = 2,
     figures: bool = True,
     progress: bool = True,
+    paper_waves_m: float | None = None,
 ) -> dict[str, Any]:
     """Run the survey cases, score them, draw the plan view, write report.json and report.md.
-    Returns ``runs``, ``meta``, ``conclusions`` and ``report`` (the JSON document)."""
+    ``paper_waves_m``: also the paper's three trajectories in gap mode, fixed feeder (calm)
+    against the feeder on the USV in waves of that height (``runs["paper_trajectories"]``,
+    :mod:`app.evaluation.usv_trajectories`). Returns ``runs``, ``meta``, ``conclusions``,
+    ``paper_trajectories`` and ``report`` (the JSON document)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     if not cases:
         raise ValueError("evaluate_survey: no cases")
@@ -283,11 +287,25 @@ def evaluate_survey(
         ),
     }
     concl = survey_conclusions(runs, reach_area)
+    paper: dict[str, dict[str, dict[str, float]]] = {}
+    if paper_waves_m is not None:
+        from app.evaluation.usv_trajectories import (
+            run_trajectories,
+            trajectory_cases,
+            trajectory_conclusions,
+        )
+
+        t1 = time.perf_counter()
+        paper = run_trajectories(trajectory_cases(paper_waves_m, cases[0].seed), jobs)
+        concl += trajectory_conclusions(paper, paper_waves_m)
+        meta["paper_trajectories_wall_s"] = time.perf_counter() - t1
+        meta["paper_trajectories_wave_height_m"] = paper_waves_m
+        meta["wall_s"] = time.perf_counter() - t0
     doc: dict[str, Any] = to_jsonable(
         {
             "format": REPORT_FORMAT,
             "meta": meta,
-            "runs": runs,
+            "runs": runs | ({"paper_trajectories": paper} if paper else {}),
             "conclusions": [dataclasses.asdict(c) for c in concl],
             "figures": names,
         }
@@ -311,6 +329,14 @@ def evaluate_survey(
     )
     md.append("## Summary\n")
     md.append(survey_markdown(runs))
+    if paper:
+        from app.evaluation.usv_trajectories import trajectories_markdown
+
+        md.append(
+            f"### The paper's trajectories, gap mode: fixed feeder (calm) against the feeder on "
+            f"the USV in {paper_waves_m:g} m waves (usv_follow on)\n"
+        )
+        md.append(trajectories_markdown(paper))
     md.append("## The issue's claims, checked against these numbers\n")
     for c in concl:
         verdict = {True: "**true**", False: "**false**", None: "not evaluated"}[c.holds]
@@ -318,4 +344,10 @@ def evaluate_survey(
     md.append("\n## Figures\n")
     md.extend(f"- ![{n}]({n})" for n in names)
     (out_dir / "report.md").write_text("\n".join(md) + "\n")
-    return {"runs": runs, "meta": meta, "conclusions": concl, "report": doc}
+    return {
+        "runs": runs,
+        "meta": meta,
+        "conclusions": concl,
+        "paper_trajectories": paper,
+        "report": doc,
+    }
