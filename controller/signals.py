@@ -96,6 +96,9 @@ class VehicleTelemetry:
     # the USV's follow behaviour needs it (issue 14)
     north_m: float | None = None
     east_m: float | None = None
+    # surge speed through the water when known (a water-speed sensor; the simulated ROV): what
+    # shapes the V-system, so the gap target uses it first (issue 14: a moving feeder, currents)
+    water_speed_m_s: float | None = None
 
 
 @dataclass(frozen=True, slots=True)

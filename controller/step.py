@@ -202,6 +202,7 @@ class Measurements:
     rov_speed_source: SpeedSource
     depth_m: float | None
     supply_voltage_v: float | None = None  # of the newest feeder sample, when fresh
+    rov_water_speed_m_s: float | None = None  # through the water, fresh telemetry only
     brake_engaged: bool = False  # the board reports its brake engaged (fresh sample)
     # how fast the USV and the ROV close in (fresh positions only): the slack it makes
     usv_closing_m_s: float | None = None
@@ -508,6 +509,9 @@ class FeederController:
             ),
             brake_engaged=bool(fb.brake_engaged) if fb is not None and feeder_fresh else False,
             usv_closing_m_s=closing,
+            rov_water_speed_m_s=(
+                _finite_or_none(fresh_veh.water_speed_m_s) if fresh_veh is not None else None
+            ),
             usv=usv,
             vehicle=veh,
             tension_n=self._tension_n(fb, feeder_fresh and problem is None, v_meas),
@@ -961,15 +965,20 @@ class FeederController:
 
     def _reference_target_gap_m(self, mode: Mode, m: Measurements) -> float:
         """The mode's target gap before reference shaping: the operator override (gap mode),
-        the fixed PD target (gap_pd), else the steady-state model at the ROV speed (the speed
-        command for hybrid), bounded; the fallback without a speed."""
+        the fixed PD target (gap_pd), else the steady-state model at the ROV's speed through
+        the water when known, else its surge speed (the speed command for hybrid), bounded;
+        the fallback without a speed."""
         gc = self._cfg.gap
         override = self._targets.gap_override_m
         if override is not None and mode == Mode.GAP:
             return override
         if mode == Mode.GAP_PD:
             return gc.gap_pd_target_m
-        speed = m.rov_command_m_s if mode == Mode.HYBRID else m.rov_speed_m_s
+        water = m.rov_water_speed_m_s
+        if mode == Mode.HYBRID:
+            speed = m.rov_command_m_s
+        else:  # the V-system is shaped by the water flowing past it (Section 2)
+            speed = water if water is not None else m.rov_speed_m_s
         target, _ = model_target_gap_m(
             self._model, speed, gc.fallback_gap_m, gc.min_target_gap_m, gc.max_target_gap_m
         )

@@ -213,6 +213,7 @@ class RovModel:
         self._cmd: RovCommand = RovThrust(surge=0.0, depth_m=None)
         self._i_surge = self._i_sway = 0.0
         self._prev_u = self._prev_v = 0.0
+        self._u_water = 0.0  # surge through the water (u - current along the body x)
         self._sat_h = 1.0
         self._last_x = self._last_y = 0.0
 
@@ -279,6 +280,7 @@ class RovModel:
             t_s=t_s,
             seq=seq,
             speed_m_s=self._u,
+            water_speed_m_s=self._u_water,
             speed_source=SpeedSource.MEASURED,
             depth_m=self._z,
             yaw_rad=_wrap_pi(self._psi),
@@ -415,6 +417,7 @@ class RovModel:
             w = max(w, 0.0)
         self._psi += dt_s * r
         self._u, self._v, self._w, self._r = u, v, w, r
+        self._u_water = u - ucb
         self.t_s += dt_s
 
         pos = self.position_m

@@ -415,3 +415,31 @@ def test_a_2_s_flex_dropout_on_the_linear_trajectory_runs_on_the_grace() -> None
     assert AlarmCode.GAP_DEGRADED in codes and AlarmCode.FLEX_STALE not in codes
     assert dev <= 0.1
     assert pull < held_pull
+
+
+def test_the_gap_target_follows_the_water_past_a_hovering_rov() -> None:
+    """The ROV holds station (speed set-point 0) in a 0.3 m/s current from ahead: over ground
+    it is still, through the water it makes 0.3 m/s, and the V-system streams as at 0.3 m/s.
+    The gap target is the model's at the water speed (issue 14), not the rest target."""
+    from app.runtime.factory import demo_scenario
+    from controller.signals import RovSetpoint
+
+    async def main() -> tuple[float, float, float]:
+        rt = build_sim_runtime(scenario=demo_scenario(), clock=LockstepClock(), loop_hz=LOOP_HZ)
+        await rt.run_ticks(2)
+        assert rt.post(SetMode(Mode.GAP, source="t")) is not None
+        await rt.drive_rov(RovSetpoint(0.0, 2.0, 0.0))
+        await rt.set_current((-0.3, 0.0, 0.0))  # flowing towards the feeder: against the ROV
+        s = await rt.run_ticks(int(30 * LOOP_HZ))
+        await rt.stop()
+        assert s.vehicle is not None and s.vehicle.water_speed_m_s is not None
+        assert s.status.target_gap_m is not None and s.status.rov_speed_m_s is not None
+        return s.vehicle.water_speed_m_s, s.status.rov_speed_m_s, s.status.target_gap_m
+
+    water, ground, target = asyncio.run(main())
+    from app.runtime.factory import default_scenario, gap_table_for
+
+    table = gap_table_for(default_scenario().vsystem)
+    assert water == pytest.approx(0.3, abs=0.03) and abs(ground) < 0.03
+    assert target == pytest.approx(table.target_gap_m(water), abs=0.02)
+    assert target > table.target_gap_m(0.0) + 0.2  # not the rest target
