@@ -89,10 +89,12 @@ def test_targets_met_follows_the_numbers() -> None:
     assert bench_loop.targets_met(loop)
     loop["rates"]["100"]["target_met"] = False
     assert not bench_loop.targets_met(loop)
-    plant = {"evaluation": {"target_met_cpu": True}, "stress": {"target_met_cpu": True}}
+    plant = {name: {"target_met_cpu": True} for name in ("evaluation", "stress", "usv_waves")}
     assert bench_plant.targets_met(plant)
-    plant["stress"]["target_met_cpu"] = False
-    assert not bench_plant.targets_met(plant)
+    for name in plant:
+        plant[name]["target_met_cpu"] = False
+        assert not bench_plant.targets_met(plant), name
+        plant[name]["target_met_cpu"] = True
 
 
 def test_mission_run_json_with_the_bar_on_stderr(

@@ -16,14 +16,18 @@ import tracemalloc
 from collections.abc import Callable
 from typing import Any
 
-PLANT_TARGETS_RTF = {"evaluation": 100.0, "stress": 20.0}
+# usv_waves: the evaluation case with the feeder on the simulated USV in 0.5 m waves (issue
+# 14); its figure is read as a ratio to the evaluation case measured in the same run
+PLANT_TARGETS_RTF = {"evaluation": 100.0, "stress": 20.0, "usv_waves": 50.0}
 
 
 def plant_cases(vehicle: str = "auto") -> dict[str, Any]:
     """The two benchmark scenarios of issue 3 (ROV at 0.4 m/s, feeder free-wheeling against
-    T1c so that the 25 m tether pays out once taut: node insertion is exercised too)."""
+    T1c so that the 25 m tether pays out once taut: node insertion is exercised too), and the
+    first with the feeder on the simulated USV in 0.5 m waves (issue 14)."""
     from controller.signals import RovSetpoint
     from hardware.sim import scenario as sc
+    from hardware.sim.params import UsvParams, WaveParams
 
     have_rov = getattr(sc, "RovParams", None) is not None
     veh = ("rov" if have_rov else "kinematic") if vehicle == "auto" else vehicle
@@ -33,6 +37,9 @@ def plant_cases(vehicle: str = "auto") -> dict[str, Any]:
     return {
         "evaluation": base,
         "stress": dataclasses.replace(base, coarse_segment_m=base.fine_segment_m),
+        "usv_waves": dataclasses.replace(
+            base, usv=UsvParams(waves=WaveParams(significant_height_m=0.5, peak_period_s=3.0))
+        ),
     }
 
 
@@ -149,6 +156,9 @@ def bench_plant(
             f">= {r['target_rtf']:.0f}x: {'met' if r['target_met_cpu'] else 'MISSED'}; "
             f"length error max {r['segment_length_error_max']:.1e}"
         )
+    ratio = results["usv_waves"]["rtf_cpu"] / results["evaluation"]["rtf_cpu"]
+    results["usv_waves"]["ratio_to_evaluation"] = ratio
+    out(f"usv_waves / evaluation (same run): {ratio:.2f} of the fixed feeder's real-time factor")
     results["memory"] = _peak_memory(cases["stress"], min(duration_s, 5.0))
     m = results["memory"]
     out(
