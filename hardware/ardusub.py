@@ -12,8 +12,10 @@ external pressure sensor when VFR_HUD is absent), ``LOCAL_POSITION_NED`` (surge 
 velocity projected on the heading), ``MANUAL_CONTROL`` / ``RC_CHANNELS`` / ``SERVO_OUTPUT_RAW``
 (forward thrust command), ``GLOBAL_POSITION_INT`` (the ROV's north/east in the local frame of
 ``origin``, when one is given: the USV's frame, so ``usv_follow`` compares positions in one
-frame; issue 14), ``NAMED_VALUE_FLOAT "FLEX"`` (flex sensor counts forwarded by the
-companion computer, hardware/companion/flex_forwarder.py).
+frame; issue 14; believed only while ``EKF_STATUS_REPORT`` says the horizontal position is
+absolute (``EKF_POS_HORIZ_ABS``): without a DVL/USBL fix ArduSub reports its origin or a
+drifting dead reckoning, which is not where the ROV is), ``NAMED_VALUE_FLOAT "FLEX"`` (flex
+sensor counts forwarded by the companion computer, hardware/companion/flex_forwarder.py).
 
 Published, as a component of the detected vehicle (its system id, component 169):
 ``WINCH_STATUS`` (line length m, speed m/s payout positive, tension **kg**, the feeder board's
@@ -52,6 +54,8 @@ MAV_MODE_FLAG_SAFETY_ARMED = 128
 MAV_STATE_ACTIVE = 4
 MAV_STATE_CRITICAL = 5
 GCS_SYSTEM_ID = 255  # ArduSub SYSID_MYGCS default
+# EKF_STATUS_FLAGS: the estimator has an absolute horizontal position (a DVL/USBL/GPS fix)
+EKF_POS_HORIZ_ABS = 16
 # MAV_WINCH_STATUS_FLAG (MAVLink common.xml; pymavlink's dialect may stop at 8). There is no
 # "paying out" flag: paying out is MOVING with a positive WINCH_STATUS.speed, haul-in is
 # MOVING | RETRACTING with a negative one.
@@ -380,7 +384,8 @@ class ArduSubVehicle:
         north = east = None
         lat, lon = self._fresh("lat_deg", now), self._fresh("lon_deg", now)
         origin = self.origin() if self.origin is not None else None
-        if lat is not None and lon is not None and origin is not None:
+        fix = self._fresh("position_absolute", now) == 1.0
+        if fix and lat is not None and lon is not None and origin is not None:
             north, east = local_from_global(lat, lon, origin)
             if math.hypot(north, east) > MAX_RANGE_M:  # beyond the flat earth's validity
                 north = east = None
@@ -624,6 +629,13 @@ class ArduSubVehicle:
                 accepted = True
             if z is not None:
                 self._set("depth_local", z, now)
+        elif mtype == "EKF_STATUS_REPORT":
+            flags = msg.flags
+            if isinstance(flags, int) and 0 <= flags <= 0xFFFF:
+                self._set("position_absolute", 1.0 if flags & EKF_POS_HORIZ_ABS else 0.0, now)
+                accepted = True
+            else:
+                self._reject("ekf_status_report.flags")
         elif mtype == "GLOBAL_POSITION_INT":
             lat = self._check("global_position_int.lat", msg.lat / 1e7, -90.0, 90.0)
             lon = self._check("global_position_int.lon", msg.lon / 1e7, -180.0, 180.0)

@@ -290,6 +290,9 @@ class FakeArduSub:
                 0.0,
             )
         if self.send_global_position:
+            # the estimator has an absolute horizontal position (EKF_POS_HORIZ_ABS = 16, with
+            # attitude 1, velocity 2|4, vertical 8|32): the position below is a fix
+            mav.ekf_status_report_send(1 | 2 | 4 | 8 | 16 | 32, 0.1, 0.1, 0.1, 0.1, 0.0)
             # the backend's position when it knows one (the plant), else dead reckoning
             north = tel.north_m if tel.north_m is not None else self._x
             east = tel.east_m if tel.east_m is not None else self._y

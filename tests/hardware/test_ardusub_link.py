@@ -467,7 +467,8 @@ def test_each_datagram_is_parsed_on_its_own() -> None:
 def test_the_rov_position_is_in_the_usv_frame() -> None:
     """GLOBAL_POSITION_INT -> north/east of the origin the USV driver gives (one frame for
     usv_follow, issue 14): an offset of (1e-4, 2e-4) degrees at (45, 10) is the analytic
-    (11.131885, 15.742862) m; no origin yet or a 0/0 fix -> no position."""
+    (11.131885, 15.742862) m; no EKF_STATUS_REPORT with an absolute horizontal position, no
+    origin yet or a 0/0 fix -> no position."""
     port = free_udp_port()
     clock = ManualClock()
     origin: list[tuple[float, float] | None] = [None]
@@ -479,8 +480,19 @@ def test_the_rov_position_is_in_the_usv_frame() -> None:
         s.mav.global_position_int_send(0, 450001000, 100002000, 0, -2000, 0, 0, 0, 0)
         s.mav.attitude_send(0, 0.0, 0.0, 0.1, 0.0, 0.0, 0.0)
         wait_until(lambda: (t := drv.read()) is not None and t.yaw_rad is not None)
+        origin[0] = (45.0, 10.0)
         tel = drv.read()
-        assert tel is not None and tel.north_m is None and tel.east_m is None  # no origin yet
+        # no EKF report yet: the estimator has not said it has a fix, so no position
+        assert tel is not None and tel.north_m is None and tel.east_m is None
+        n0 = drv.messages_ok
+        s.mav.ekf_status_report_send(1 | 2 | 4 | 8, 0.1, 0.1, 0.1, 0.1, 0.0)  # no horiz_abs
+        wait_until(lambda: drv.messages_ok > n0)
+        assert drv.read().north_m is None  # type: ignore[union-attr]  # dead reckoning only
+        n0 = drv.messages_ok
+        s.mav.ekf_status_report_send(1 | 2 | 4 | 8 | 16, 0.1, 0.1, 0.1, 0.1, 0.0)
+        wait_until(lambda: drv.messages_ok > n0)
+        origin[0] = None
+        assert drv.read().north_m is None  # type: ignore[union-attr]  # no origin yet
         origin[0] = (45.0, 10.0)
         tel = drv.read()
         assert tel is not None
@@ -489,6 +501,7 @@ def test_the_rov_position_is_in_the_usv_frame() -> None:
         # "no fix" (0, 0) is refused, counted, and the old fix ages out
         clock.t_s += 1.5
         s.heartbeat()
+        s.mav.ekf_status_report_send(1 | 2 | 4 | 8 | 16, 0.1, 0.1, 0.1, 0.1, 0.0)
         s.mav.global_position_int_send(0, 0, 0, 0, 0, 0, 0, 0, 0)
         wait_until(lambda: drv.rejected.get("global_position_int.no_fix", 0) > 0)
         tel = drv.read()
