@@ -54,12 +54,13 @@ export class View3D {
     if (!viewerUrl) { $("view-toggle").hidden = true; return; }
     this.url = rootUrl(viewerUrl);
     $("viewer-link").href = this.url.toString();
-    this.setOpen(localStorage.getItem(KEY) === "open");
+    // a click on the toggle before /info answered is kept, not lost
+    this.setOpen(this.open || localStorage.getItem(KEY) === "open");
   }
 
   setOpen(open) {
-    if (!this.url) return;
     this.open = open;
+    if (!this.url) return; // before /info: remembered, applied by configure()
     localStorage.setItem(KEY, open ? "open" : "closed");
     this.panel.hidden = !open;
     $("view-toggle").classList.toggle("active", open);

@@ -237,6 +237,27 @@ def test_3d_view_renders_through_the_console(server: dict[str, Any], browser: An
     context.close()
 
 
+def test_a_3d_toggle_before_info_answered_is_kept(server: dict[str, Any], browser: Any) -> None:
+    """The CI run that failed: the pilot (the test) clicked the 3D toggle once the link was
+    live but before /info had answered; the click was dropped (the view's URL was unknown) and
+    the view never opened. /info held back 2 s here: the click is kept and applied."""
+    context = browser.new_context()
+    page = context.new_page()
+    held: list[Any] = []
+    page.route("**/api/v1/info", held.append)  # answered only when the test lets it go
+    page.goto(server["base"] + f"/?token={VIEWER}")
+    page.wait_for_selector("#link-status.pill-ok", timeout=15000)
+    page.wait_for_function("() => true")  # let the page run
+    assert held, "the page did not ask for /info"
+    page.click("#view-toggle")  # /info not answered yet
+    held[0].continue_()
+    page.wait_for_function(
+        "() => document.getElementById('viewer').src.includes('ticket=')", timeout=20000
+    )
+    assert page.is_visible("#view-panel")
+    context.close()
+
+
 def test_backend_gone_is_shown(browser: Any, tmp_path: Path) -> None:
     settings = Settings(
         port=free_port(),
