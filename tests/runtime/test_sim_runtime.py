@@ -443,3 +443,35 @@ def test_the_gap_target_follows_the_water_past_a_hovering_rov() -> None:
     assert water == pytest.approx(0.3, abs=0.03) and abs(ground) < 0.03
     assert target == pytest.approx(table.target_gap_m(water), abs=0.02)
     assert target > table.target_gap_m(0.0) + 0.2  # not the rest target
+
+
+def test_the_tension_estimate_against_the_plants_true_tension() -> None:
+    """Issue 14: the current-based tension estimate (TetherStatus.tension_estimate_n, from the
+    motor current) against the plant's true tension at the feeder, over the linear trajectory
+    in gap mode, every tick the motor is powered. Error band (docs/control.md, "Two
+    measurements"): bias within +-0.1 N, sd below 0.3 N, worst tick within 1.5 N (measured:
+    bias about +0.03 N, sd 0.11-0.19 N, max 1.1 N on the three trajectories)."""
+
+    async def main() -> np.ndarray:
+        rt = tank_runtime(seed=0, mode="gap")
+        pairs: list[tuple[float, float]] = []
+        vehicle = rt.rig.vehicle
+        vehicle = getattr(vehicle, "inner", vehicle)  # the sim rig's driver (reset wrapper)
+
+        def record(s: Any) -> None:
+            status = vehicle.last_status
+            if status is not None and status.tension_estimate_n is not None:
+                pairs.append((status.tension_estimate_n, s.plant.feeder_tension_n))
+
+        rt.add_observer(record)
+        await start_in_mode(rt, Mode.GAP, "linear")
+        await rt.run_ticks(int(TRAJECTORIES["linear"].duration_s * LOOP_HZ))
+        await rt.stop()
+        return np.array(pairs)
+
+    pairs = asyncio.run(main())
+    assert len(pairs) > 500  # most of the run powered
+    err = pairs[:, 0] - pairs[:, 1]
+    bias, sd, worst = float(err.mean()), float(err.std()), float(np.abs(err).max())
+    print(f"\ntension estimate - true: bias {bias:+.3f} N, sd {sd:.3f} N, max {worst:.2f} N")
+    assert abs(bias) <= 0.1 and sd <= 0.3 and worst <= 1.5, (bias, sd, worst)
