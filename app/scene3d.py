@@ -310,6 +310,36 @@ class LoopbackViser(viser.ViserServer):
         return None
 
 
+class Wake:
+    """A vehicle's recent track for the 3D view (issue 14: the USV's wake and the ROV's): a
+    point kept each time the vehicle has moved ``min_step_m`` from the last one, at most
+    ``max_points``, oldest dropped. ``segments()`` is what viser's line segments take."""
+
+    def __init__(self, min_step_m: float = 0.5, max_points: int = 400) -> None:
+        self.min_step_m = min_step_m
+        self.max_points = max_points
+        self._points: list[FloatArray] = []
+
+    def add(self, position: FloatArray) -> bool:
+        """Keep ``position`` if it is far enough from the last one; True when kept."""
+        p = np.asarray(position, dtype=float)
+        if not np.all(np.isfinite(p)):
+            return False
+        if self._points and float(np.linalg.norm(p - self._points[-1])) < self.min_step_m:
+            return False
+        self._points.append(p.copy())
+        del self._points[: max(len(self._points) - self.max_points, 0)]
+        return True
+
+    def segments(self) -> FloatArray:
+        """(N - 1, 2, 3) consecutive pairs (empty with fewer than two points)."""
+        if len(self._points) < 2:
+            return np.zeros((0, 2, 3))
+        a = np.asarray(self._points)
+        out: FloatArray = np.stack([a[:-1], a[1:]], axis=1)
+        return out
+
+
 class SceneView:
     """The viser server and its drawing thread (started and stopped by the app's lifespan).
 
@@ -325,6 +355,7 @@ class SceneView:
         self._last_seq = -1
         self._handles: dict[str, Any] = {}
         self.camera: CameraFrame | None = None  # set from the first frame (frame_scene)
+        self.wakes = {"usv": Wake(), "rov": Wake()}  # drawn when the feeder rides a USV
         self._build_static()
         self._build_gui()
 
@@ -465,6 +496,20 @@ class SceneView:
                     h["usv"] = s.add_box("/usv", color=(200, 200, 205), dimensions=(2.0, 1.0, 0.35))
                 h["usv"].position = tuple(g.usv + np.array([0.0, 0.0, 0.05]))
                 h["usv"].wxyz = yaw_to_wxyz(g.usv_yaw_rad)
+                # the USV's wake (on the surface) and the ROV's track (at its depth)
+                for name, where, colour in (
+                    ("usv", g.usv, (240, 240, 245)),
+                    ("rov", g.rov, (60, 120, 230)),
+                ):
+                    wake = self.wakes[name]
+                    if wake.add(where) and len(wake.segments()):
+                        segs = wake.segments().astype(np.float32)
+                        key = f"{name}_wake"
+                        if key in h:
+                            h[key].remove()
+                        h[key] = s.add_line_segments(
+                            f"/wake/{name}", points=segs, colors=colour, thickness=0.03
+                        )
             speed = float(np.linalg.norm(g.current_m_s))
             arrow = np.array(
                 [[[0.0, 3.0, -0.5], [0.0, 3.0, -0.5] + g.current_m_s * (3.0 / max(speed, 0.1))]],
