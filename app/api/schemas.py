@@ -200,6 +200,13 @@ class SimOut(BaseModel):
     current_m_s: tuple[float | None, float | None, float | None]
 
 
+class PlanOut(BaseModel):
+    rov_north_m: float | None
+    rov_east_m: float | None
+    usv_north_m: float | None
+    usv_east_m: float | None
+
+
 class StateOut(BaseModel):
     seq: int
     t_s: float
@@ -232,6 +239,11 @@ class StateOut(BaseModel):
     )
     usv_offset_m: float | None = Field(
         None, description="The ROV's horizontal offset from the USV, m (when both are known)."
+    )
+    plan: PlanOut | None = Field(
+        None,
+        description="Plan view (issue 14): the ROV's and the USV's horizontal positions in the "
+        "local frame (north, east of the origin, m), when known.",
     )
     ages: AgesOut
     alarms: list[AlarmOut]
@@ -350,6 +362,19 @@ def feeder_state(snap: Any) -> str:
     return "powered"
 
 
+def _plan(snap: Any) -> dict[str, float | None] | None:
+    """The plan view's positions (none without a USV: the fixed feeder is the origin)."""
+    usv, veh = snap.usv, snap.vehicle
+    if usv is None:
+        return None
+    return {
+        "rov_north_m": finite_or_none(veh.north_m) if veh is not None else None,
+        "rov_east_m": finite_or_none(veh.east_m) if veh is not None else None,
+        "usv_north_m": finite_or_none(usv.north_m),
+        "usv_east_m": finite_or_none(usv.east_m),
+    }
+
+
 def state_dict(snap: Any, acked: dict[str, str] | None = None) -> dict[str, Any]:
     """The `StateOut` fields of one runtime snapshot as plain JSON-safe values; ``acked`` maps
     acknowledged alarms (`alarm_key`) to who acknowledged them."""
@@ -382,6 +407,7 @@ def state_dict(snap: Any, acked: dict[str, str] | None = None) -> dict[str, Any]
         "feeder_state": feeder_state(snap),
         "usv_state": str(s.usv_state),
         "usv_offset_m": finite_or_none(s.usv_offset_m),
+        "plan": _plan(snap),
         "ages": {
             "flex_s": finite_or_none(ages.flex_s),
             "feeder_s": finite_or_none(ages.feeder_s),

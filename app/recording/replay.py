@@ -111,6 +111,7 @@ def state_from_row(row: tuple[Any, ...], run: RunInfo) -> dict[str, Any]:
         "feeder_state": "unknown",  # not recorded
         "usv_state": "none",  # not recorded (schema 1)
         "usv_offset_m": None,
+        "plan": None,
         "ages": {
             "flex_s": _num(row, "age_flex_s"),
             "feeder_s": _num(row, "age_feeder_s"),

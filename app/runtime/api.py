@@ -14,7 +14,7 @@ import numpy as np
 import numpy.typing as npt
 
 from controller.commands import CommandResult, ControllerStatus, OperatorCommand
-from controller.signals import FeederFeedback, RovCommand, VehicleTelemetry
+from controller.signals import FeederFeedback, RovCommand, UsvTelemetry, VehicleTelemetry
 from hardware.interfaces import LinkStatus
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
@@ -126,6 +126,7 @@ class RuntimeSnapshot:
     vehicle: VehicleTelemetry | None = None
     plant: PlantView | None = None  # the simulated plant's state (3D view), else None
     sim: SimState | None = None
+    usv: UsvTelemetry | None = None  # the USV carrying the feeder (issue 14), as read
 
 
 class Subscription(Protocol):

@@ -407,6 +407,7 @@ class Runtime:
             vehicle=frame.vehicle,
             plant=sim.plant_view() if sim is not None and self._plant_snapshots else None,
             sim=sim.state(frame.t_s) if sim is not None else None,
+            usv=frame.usv,
         )
         self._timer.record(lateness_s, time.perf_counter() - wall0)
         self._emit(snapshot)

@@ -121,6 +121,47 @@ export function wireCommands(command) {
 
 const USV_TEXT = { off: "NOT STEERED", holding: "HOLDING", following: "FOLLOWING", held: "HELD (stale input)" };
 
+/** Plan view (issue 14): the ROV's and the USV's recent tracks, north up, the USV's band
+ * (usv.outer_m) around it, scaled to fit; points a step apart, bounded. */
+export const plan = { rov: [], usv: [], max: 600, outerM: 8 };
+ui.plan = plan; // window.tetherctl.plan: what the page has drawn
+
+function pushPoint(track, n, e) {
+  if (n === null || n === undefined || e === null || e === undefined) return;
+  const last = track[track.length - 1];
+  if (last && Math.hypot(last[0] - n, last[1] - e) < 0.25) return;
+  track.push([n, e]);
+  if (track.length > plan.max) track.shift();
+}
+
+function drawPlan() {
+  const c = $("plan-view");
+  const ctx = c.getContext("2d");
+  ctx.fillStyle = "#0e1620";
+  ctx.fillRect(0, 0, c.width, c.height);
+  const pts = plan.rov.concat(plan.usv);
+  if (!pts.length) return;
+  let [n0, n1, e0, e1] = [Infinity, -Infinity, Infinity, -Infinity];
+  for (const [n, e] of pts) { n0 = Math.min(n0, n); n1 = Math.max(n1, n); e0 = Math.min(e0, e); e1 = Math.max(e1, e); }
+  const span = Math.max(n1 - n0, e1 - e0, 2 * plan.outerM + 2);
+  const k = (Math.min(c.width, c.height) - 12) / span;
+  const cn = (n0 + n1) / 2, ce = (e0 + e1) / 2;
+  const xy = ([n, e]) => [c.width / 2 + (e - ce) * k, c.height / 2 - (n - cn) * k];
+  const line = (track, colour) => {
+    ctx.strokeStyle = colour; ctx.lineWidth = 1.5; ctx.beginPath();
+    track.forEach((p, i) => { const [x, y] = xy(p); if (i) ctx.lineTo(x, y); else ctx.moveTo(x, y); });
+    ctx.stroke();
+  };
+  line(plan.usv, "#f0f0f5");
+  line(plan.rov, "#3c78e6");
+  const u = plan.usv[plan.usv.length - 1];
+  if (u) {
+    const [x, y] = xy(u);
+    ctx.strokeStyle = "#5a6b7c"; ctx.setLineDash([3, 3]); ctx.beginPath();
+    ctx.arc(x, y, plan.outerM * k, 0, 2 * Math.PI); ctx.stroke(); ctx.setLineDash([]);
+  }
+}
+
 /** The USV carrying the feeder (issue 14): shown only when there is one. */
 export function showUsv(s) {
   const row = $("usv-row");
@@ -132,6 +173,12 @@ export function showUsv(s) {
   badge.className = `state-badge usv usv-${state}`;
   $("usv-offset").textContent = s.usv_offset_m === null || s.usv_offset_m === undefined
     ? "offset —" : `offset ${fmt(s.usv_offset_m, 1)} m`;
+  if (s.plan) {
+    pushPoint(plan.rov, s.plan.rov_north_m, s.plan.rov_east_m);
+    pushPoint(plan.usv, s.plan.usv_north_m, s.plan.usv_east_m);
+    if (ui.config && ui.config.usv) plan.outerM = ui.config.usv.outer_m;
+    drawPlan();
+  }
 }
 
 /** Input bounds from the controller's configuration (what the core accepts, no more). */

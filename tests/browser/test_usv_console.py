@@ -60,6 +60,17 @@ def test_follow_rov_and_hold_from_the_console(usv_server: dict[str, Any], browse
     )
     assert state(usv_server)["usv_state"] in ("holding", "following")
     assert "USV follow: accepted" in page.inner_text("#message")
+    # the ROV drives away: the plan view draws both tracks (north up), the USV follows
+    page.fill("#surge-input", "0.5")
+    page.fill("#depth-input", "2.0")
+    page.click("#drive-go")
+    page.wait_for_function(
+        "() => { const p = window.tetherctl.plan; return p.rov.length > 10 && p.usv.length > 3"
+        " && p.rov[p.rov.length - 1][0] > p.rov[0][0] + 3; }",
+        timeout=30000,
+    )
+    plan = state(usv_server)["plan"]
+    assert plan is not None and plan["rov_north_m"] > plan["usv_north_m"]
     page.screenshot(path=str(OUT / "console-usv.png"))
     page.click("#usv-follow-off")
     page.wait_for_function(
