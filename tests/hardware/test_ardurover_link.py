@@ -4,6 +4,7 @@ health (pymavlink on both ends, no mocks)."""
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 from collections.abc import Iterator
@@ -448,13 +449,18 @@ def test_a_target_grown_too_far_before_it_is_sent_is_not_sent() -> None:
         max_target_distance_m=50,
     )
     drv.open()
+    # commanded before the boat exists, so its position is surely unknown (a boat started
+    # first could report its position before the command under load: CI saw it)
+    drv.command(UsvTarget(80.0, 0.0))  # position unknown yet: stored
     fake = FakeArduRover(f"udpout:127.0.0.1:{port}", system_id=BOAT).start()
     try:
-        drv.command(UsvTarget(80.0, 0.0))  # position unknown yet: stored
 
         def refused() -> bool:
             if drv.read() is None:
-                drv.command(UsvTarget(80.0, 0.0))  # keep it active until the position comes
+                # keep it active until the position comes; once it has come, command() itself
+                # refuses the target (ValueError), and the stored one is checked at send time
+                with contextlib.suppress(ValueError):
+                    drv.command(UsvTarget(80.0, 0.0))
             return drv.refused.get("too_far", 0) > 0
 
         wait_until(refused, timeout_s=10.0, what="refused at send time")
