@@ -37,9 +37,7 @@ in GUIDED, its heartbeat or position is stale, or the target has grown farther t
 from __future__ import annotations
 
 import contextlib
-import errno
 import math
-import select
 import threading
 import time
 from collections.abc import Callable
@@ -53,12 +51,9 @@ from hardware.ardusub import (
     MAV_COMP_ID_WINCH,
     MAV_STATE_ACTIVE,
     MAV_TYPE_WINCH,
-    SINGLE_LINK,
-    _reset_parser,
+    MavlinkLinkThread,
     check_signing_key,
     load_mavutil,
-    normalise_url,
-    serial_baud,
     validate_url,
 )
 from hardware.geo import (
@@ -115,7 +110,7 @@ class _Fix:
     heading_rad: float
 
 
-class ArduRoverUsv:
+class ArduRoverUsv(MavlinkLinkThread):
     """The USV as seen over MAVLink; implements :class:`hardware.interfaces.UsvDriver`."""
 
     def __init__(
@@ -388,84 +383,8 @@ class ArduRoverUsv:
 
     # --- I/O thread
 
-    def _connect(self) -> bool:
-        mavutil = self._mavutil
-        try:
-            conn = mavutil.mavlink_connection(
-                normalise_url(self.url),
-                baud=serial_baud(self.url),
-                source_system=self.system_id,  # a component of the boat's own system
-                source_component=self.source_component,
-                dialect="ardupilotmega",
-                autoreconnect=True,
-            )
-        except Exception as exc:
-            with self._lock:
-                self._detail = f"cannot open {self.url}: {exc}"
-                if self._state == LinkState.OPEN:
-                    self._state = LinkState.LOST
-            return False
-        conn.mav.robust_parsing = True
-        if self._signing_key is not None:
-            conn.setup_signing(self._signing_key, sign_outgoing=True, allow_unsigned_callback=None)
-        self._conn = conn
-        return True
-
-    def _run(self) -> None:
-        backoff = 0.1
-        while not self._stop.is_set():
-            if self._conn is None:
-                if not self._connect():
-                    self._stop.wait(backoff)
-                    backoff = min(2.0, backoff * 2)
-                    continue
-                backoff = 0.1
-            conn = self._conn
-            try:
-                for msg, link in self._receive(conn):
-                    self._on_message(msg, link, self.clock())
-                self._send_periodic(conn, self.clock())
-            except Exception as exc:  # the link died under us (serial unplugged, TCP reset)
-                with self._lock:
-                    self._state = LinkState.LOST
-                    self._detail = f"link error: {exc}"
-                    self.reconnects += 1
-                with contextlib.suppress(Exception):
-                    conn.close()
-                self._conn = None
-                self._stop.wait(backoff)
-
-    def _receive(self, conn: Any) -> list[tuple[Any, object]]:
-        """The messages that arrived within about 20 ms, each with the link it came on (UDP:
-        every datagram parsed on its own, tagged with its source address, as the ArduSub
-        driver does)."""
-        out: list[tuple[Any, object]] = []
-        if not isinstance(conn, self._mavutil.mavudp):
-            msg = conn.recv_match(blocking=True, timeout=0.02)
-            while msg is not None:
-                out.append((msg, SINGLE_LINK))
-                msg = conn.recv_match(blocking=False)
-            return out
-        sock = conn.port
-        ready, _, _ = select.select([sock], [], [], 0.02)
-        if not ready:
-            return out
-        mav = conn.mav
-        for _ in range(256):  # bounded: the periodic sends must not starve
-            try:
-                data, addr = sock.recvfrom(65535)
-            except OSError as exc:
-                if exc.errno in (errno.EAGAIN, errno.EWOULDBLOCK, errno.ECONNREFUSED):
-                    break
-                raise
-            _reset_parser(mav)
-            for msg in mav.parse_buffer(data) or ():
-                out.append((msg, addr))
-            if mav.buf_len():
-                with self._lock:
-                    self._reject("partial_datagram")
-                _reset_parser(mav)
-        return out
+    def _link_source_system(self) -> int:
+        return self.system_id  # a component of the boat's own system
 
     def _on_message(self, msg: Any, link: object, now: float) -> None:
         mtype = msg.get_type()

@@ -180,7 +180,130 @@ class _Stamped:
     value: float
 
 
-class ArduSubVehicle:
+class MavlinkLinkThread:
+    """The link thread both MAVLink drivers share (this one for the ROV, hardware/ardurover.py
+    for the USV): connect with back-off, signing when a key is set, receive each UDP datagram
+    on its own tagged with its source, dispatch to ``_on_message``, call ``_send_periodic``,
+    reconnect on a dead link. The driver supplies the attributes used here and those hooks."""
+
+    url: str
+    source_component: int
+    reconnects: int
+    clock: Callable[[], float]
+    _mavutil: Any
+    _lock: threading.Lock
+    _stop: threading.Event
+    _conn: Any
+    _state: LinkState
+    _detail: str
+    _signing_key: bytes | None
+
+    def _link_source_system(self) -> int:
+        """The system id tetherctl's packets carry (a component of the vehicle's system)."""
+        raise NotImplementedError
+
+    def _on_message(self, msg: Any, link: object, now: float) -> None:
+        raise NotImplementedError
+
+    def _send_periodic(self, conn: Any, now: float) -> None:
+        raise NotImplementedError
+
+    def _reject(self, what: str) -> None:
+        raise NotImplementedError
+
+    def _connect(self) -> bool:
+        mavutil = self._mavutil
+        device = normalise_url(self.url)
+        try:
+            conn = mavutil.mavlink_connection(
+                device,
+                baud=serial_baud(self.url),
+                source_system=self._link_source_system(),
+                source_component=self.source_component,
+                dialect="ardupilotmega",
+                autoreconnect=True,
+            )
+        except Exception as exc:
+            with self._lock:
+                self._detail = f"cannot open {self.url}: {exc}"
+                if self._state == LinkState.OPEN:
+                    self._state = LinkState.LOST
+            return False
+        conn.mav.robust_parsing = True
+        if self._signing_key is not None:
+            # MAVLink 2 signing: every packet sent is signed, every packet received must be
+            # signed with the key (no unsigned callback: nothing unsigned is accepted); the
+            # timestamp starts at the wall clock, as the MAVLink spec and MAVProxy do
+            conn.setup_signing(self._signing_key, sign_outgoing=True, allow_unsigned_callback=None)
+        self._conn = conn
+        return True
+
+    def _run(self) -> None:
+        backoff = 0.1
+        while not self._stop.is_set():
+            if self._conn is None:
+                if not self._connect():
+                    self._stop.wait(backoff)
+                    backoff = min(2.0, backoff * 2)
+                    continue
+                backoff = 0.1
+            conn = self._conn
+            try:
+                for msg, link in self._receive(conn):
+                    self._on_message(msg, link, self.clock())
+                self._send_periodic(conn, self.clock())
+            except Exception as exc:  # the link died under us (serial unplugged, TCP reset)
+                with self._lock:
+                    self._state = LinkState.LOST
+                    self._detail = f"link error: {exc}"
+                    self.reconnects += 1
+                with contextlib.suppress(Exception):
+                    conn.close()
+                self._conn = None
+                self._stop.wait(backoff)
+
+    def _receive(self, conn: Any) -> list[tuple[Any, object]]:
+        """The messages that arrived within about 20 ms, each with the link it came on."""
+        if isinstance(conn, self._mavutil.mavudp):
+            return self._receive_udp(conn)
+        out: list[tuple[Any, object]] = []
+        msg = conn.recv_match(blocking=True, timeout=0.02)
+        while msg is not None:
+            out.append((msg, SINGLE_LINK))
+            msg = conn.recv_match(blocking=False)
+        return out
+
+    def _receive_udp(self, conn: Any) -> list[tuple[Any, object]]:
+        """Every datagram parsed on its own and tagged with its source address.
+
+        pymavlink's ``recv_match`` keeps one parser buffer across datagrams and forgets
+        where each came from, so a message could not be told from its source; here the parser
+        starts empty for each datagram (a partial message is never completed by another
+        sender's bytes)."""
+        out: list[tuple[Any, object]] = []
+        sock = conn.port
+        ready, _, _ = select.select([sock], [], [], 0.02)
+        if not ready:
+            return out
+        mav = conn.mav
+        for _ in range(256):  # bounded: the periodic sends must not starve
+            try:
+                data, addr = sock.recvfrom(65535)
+            except OSError as exc:
+                if exc.errno in (errno.EAGAIN, errno.EWOULDBLOCK, errno.ECONNREFUSED):
+                    break
+                raise
+            _reset_parser(mav)
+            for msg in mav.parse_buffer(data) or ():
+                out.append((msg, addr))
+            if mav.buf_len():
+                with self._lock:
+                    self._reject("partial_datagram")
+                _reset_parser(mav)
+        return out
+
+
+class ArduSubVehicle(MavlinkLinkThread):
     """The ROV as seen over MAVLink; implements :class:`hardware.interfaces.VehicleDriver`."""
 
     def __init__(
@@ -408,96 +531,8 @@ class ArduSubVehicle:
 
     # --- I/O thread
 
-    def _connect(self) -> bool:
-        mavutil = self._mavutil
-        device = normalise_url(self.url)
-        try:
-            conn = mavutil.mavlink_connection(
-                device,
-                baud=serial_baud(self.url),
-                source_system=self.source_system or 1,  # replaced at detection when None
-                source_component=self.source_component,
-                dialect="ardupilotmega",
-                autoreconnect=True,
-            )
-        except Exception as exc:
-            with self._lock:
-                self._detail = f"cannot open {self.url}: {exc}"
-                if self._state == LinkState.OPEN:
-                    self._state = LinkState.LOST
-            return False
-        conn.mav.robust_parsing = True
-        if self._signing_key is not None:
-            # MAVLink 2 signing: every packet sent is signed, every packet received must be
-            # signed with the key (no unsigned callback: nothing unsigned is accepted); the
-            # timestamp starts at the wall clock, as the MAVLink spec and MAVProxy do
-            conn.setup_signing(self._signing_key, sign_outgoing=True, allow_unsigned_callback=None)
-        self._conn = conn
-        return True
-
-    def _run(self) -> None:
-        backoff = 0.1
-        while not self._stop.is_set():
-            if self._conn is None:
-                if not self._connect():
-                    self._stop.wait(backoff)
-                    backoff = min(2.0, backoff * 2)
-                    continue
-                backoff = 0.1
-            conn = self._conn
-            try:
-                for msg, link in self._receive(conn):
-                    self._on_message(msg, link, self.clock())
-                self._send_periodic(conn, self.clock())
-            except Exception as exc:  # the link died under us (serial unplugged, TCP reset)
-                with self._lock:
-                    self._state = LinkState.LOST
-                    self._detail = f"link error: {exc}"
-                    self.reconnects += 1
-                with contextlib.suppress(Exception):
-                    conn.close()
-                self._conn = None
-                self._stop.wait(backoff)
-
-    def _receive(self, conn: Any) -> list[tuple[Any, object]]:
-        """The messages that arrived within about 20 ms, each with the link it came on."""
-        if isinstance(conn, self._mavutil.mavudp):
-            return self._receive_udp(conn)
-        out: list[tuple[Any, object]] = []
-        msg = conn.recv_match(blocking=True, timeout=0.02)
-        while msg is not None:
-            out.append((msg, SINGLE_LINK))
-            msg = conn.recv_match(blocking=False)
-        return out
-
-    def _receive_udp(self, conn: Any) -> list[tuple[Any, object]]:
-        """Every datagram parsed on its own and tagged with its source address.
-
-        pymavlink's ``recv_match`` keeps one parser buffer across datagrams and forgets
-        where each came from, so a message could not be told from its source; here the parser
-        starts empty for each datagram (a partial message is never completed by another
-        sender's bytes)."""
-        out: list[tuple[Any, object]] = []
-        sock = conn.port
-        ready, _, _ = select.select([sock], [], [], 0.02)
-        if not ready:
-            return out
-        mav = conn.mav
-        for _ in range(256):  # bounded: the periodic sends must not starve
-            try:
-                data, addr = sock.recvfrom(65535)
-            except OSError as exc:
-                if exc.errno in (errno.EAGAIN, errno.EWOULDBLOCK, errno.ECONNREFUSED):
-                    break
-                raise
-            _reset_parser(mav)
-            for msg in mav.parse_buffer(data) or ():
-                out.append((msg, addr))
-            if mav.buf_len():
-                with self._lock:
-                    self._reject("partial_datagram")
-                _reset_parser(mav)
-        return out
+    def _link_source_system(self) -> int:
+        return self.source_system or 1  # replaced at detection when None
 
     def _lock_link(self, link: object) -> None:
         """Accept the vehicle's packets from ``link`` only (call under the lock)."""
