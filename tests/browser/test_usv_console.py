@@ -94,7 +94,7 @@ def test_no_usv_no_row(tmp_path: Any, browser: Any) -> None:
     server = start(tmp_path, usv=False)
     try:
         page = open_console(browser, server)
-        page.wait_for_timeout(1000)  # several states shown
+        page.wait_for_function("() => window.tetherctl.framesShown > 25")  # states shown
         assert page.is_hidden("#usv-row")
         r = httpx.put(
             server["base"] + "/api/v1/usv/follow",

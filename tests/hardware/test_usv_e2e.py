@@ -91,7 +91,9 @@ def test_usv_follow_over_real_links(tmp_path: Path) -> None:
                 s = await until(
                     rt, lambda s: s.status.usv_state == "holding", 20.0, "holding again"
                 )
-                await asyncio.sleep(1.0)  # it stays where it stopped
+                # it stays where it stopped: another 25 ticks of the loop, still holding
+                held_from = rt.latest().seq
+                await until(rt, lambda s: s.seq >= held_from + 25, 5.0, "25 more ticks")
                 n, e = boat.position()
                 assert n == pytest.approx(1.0, abs=0.6) and abs(e) < 0.3, (n, e)
                 assert rt.latest().status.usv_state == "holding"
