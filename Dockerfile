@@ -12,11 +12,14 @@ ARG REPO=tetherctl
 # One port (9130: not used by BlueOS core; the 3D view comes through it under /viewer/).
 # The hardware plant from the rig file in the data directory; until it exists the console
 # says "no hardware configured" (TETHER_PLANT=sim: the simulated plant, explicitly).
-# NUMBA_CACHE_DIR in /data: the kernels are compiled once, not at every container start.
+# The plant's numba kernels are compiled into the image at build time (below), for a generic CPU
+# of the image's architecture, so that the cache is valid on every machine the image runs on and
+# the first start after an install or an update is a warm one (issue 18).
 ENV PYTHONDONTWRITEBYTECODE=1 \
     PYTHONUNBUFFERED=1 \
     PIP_NO_CACHE_DIR=1 \
-    NUMBA_CACHE_DIR=/data/numba-cache \
+    NUMBA_CACHE_DIR=/opt/tetherctl/numba-cache \
+    NUMBA_CPU_NAME=generic \
     TETHER_HOST=0.0.0.0 \
     TETHER_PORT=9130 \
     TETHER_DATA_DIR=/data \
@@ -26,13 +29,13 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
     TETHER_MAVLINK_URL=udpin:0.0.0.0:14660
 
 WORKDIR /opt/tetherctl
-# 1. the runtime dependencies alone (pyproject's [project] dependencies): this layer is rebuilt
-#    only when pyproject.toml changes, not at every change of the code
-COPY pyproject.toml ./
-RUN python -c "import tomllib; print('\n'.join(tomllib.load(open('pyproject.toml', 'rb'))['project']['dependencies']))" > requirements.txt \
-    && pip install --no-cache-dir -r requirements.txt
+# 1. the runtime dependencies alone, exactly as locked: docker/requirements.txt is the runtime
+#    part of uv.lock with every hash (scripts/lock.sh writes it, CI checks it). This layer is
+#    rebuilt only when the lock changes, not at every change of the code.
+COPY docker/requirements.txt ./requirements.txt
+RUN pip install --no-cache-dir --require-hashes --no-deps -r requirements.txt
 # 2. the wheel (the dashboard static/ inside it as app.static), installed without its sources
-COPY setup.py README.md ./
+COPY pyproject.toml setup.py README.md ./
 COPY app ./app
 COPY controller ./controller
 COPY hardware ./hardware
@@ -41,9 +44,10 @@ COPY docker ./docker
 RUN pip wheel --no-cache-dir --no-deps --wheel-dir /tmp/wheels . \
     && pip install --no-cache-dir --no-deps /tmp/wheels/tetherctl-*.whl \
     && rm -rf /tmp/wheels build ./*.egg-info app controller hardware static setup.py \
+    && python -m app.runtime.warmup \
     && useradd --create-home --uid 1000 --groups dialout tether \
     && mkdir -p /data \
-    && chown tether:tether /data
+    && chown -R tether:tether /data "$NUMBA_CACHE_DIR"
 
 USER tether
 VOLUME ["/data"]

@@ -235,7 +235,7 @@ class Plant:
             return self._feeder_now
         if not self._feeder_moves:
             return self._feeder0
-        p = self._feeder0 + self._feeder_vel * t
+        p: np.ndarray = self._feeder0 + self._feeder_vel * t
         p[2] = max(p[2], 0.0)
         return p
 

@@ -88,7 +88,7 @@ def wave_spectrum(w: np.ndarray, params: WaveParams) -> np.ndarray:
 
 def wave_number(w: np.ndarray, depth_m: float | None, g: float = G_M_S2) -> np.ndarray:
     """k from ``w^2 = g k tanh(k h)`` (Newton from the deep-water value; deep without h)."""
-    k = np.asarray(w, dtype=float) ** 2 / g
+    k: np.ndarray = np.asarray(w, dtype=float) ** 2 / g
     if depth_m is None:
         return k
     k = np.maximum(k, np.asarray(w) / math.sqrt(g * depth_m))  # start above the root
@@ -97,7 +97,7 @@ def wave_number(w: np.ndarray, depth_m: float | None, g: float = G_M_S2) -> np.n
         f = g * k * th - np.asarray(w) ** 2
         df = g * th + g * k * depth_m * (1.0 - th**2)
         k = k - f / df
-    return k
+    return np.asarray(k, dtype=float)
 
 
 class WaveField:

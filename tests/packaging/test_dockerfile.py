@@ -82,9 +82,20 @@ def test_one_console_port_that_blueos_core_does_not_use_and_health_check() -> No
     assert checks and "/api/v1/health" in checks[0] and "9130" in checks[0]
 
 
-def test_numba_cache_and_rig_file_live_in_the_data_directory() -> None:
+def test_numba_kernels_are_compiled_into_the_image_and_the_rig_file_lives_in_data() -> None:
+    """Issue 18: the first start after an install or an update is a warm one. The kernels are
+    compiled at build time, after the wheel is installed, into a cache outside the data volume
+    (a bind of /data would hide it) that the unprivileged user owns; for a generic CPU, so the
+    cache is valid on every machine of the image's architecture."""
     e = env()
-    assert e["NUMBA_CACHE_DIR"].startswith("/data/")  # compiled once, kept across restarts
+    assert not e["NUMBA_CACHE_DIR"].startswith("/data")
+    assert e["NUMBA_CPU_NAME"] == "generic"
+    (run,) = [r for k, r in instructions() if k == "RUN" and "app.runtime.warmup" in r]
+    steps = [step.strip() for step in run.split("&&")]
+    warm = next(i for i, step in enumerate(steps) if "app.runtime.warmup" in step)
+    installed = next(i for i, step in enumerate(steps) if "pip install" in step and ".whl" in step)
+    assert installed < warm
+    assert any("chown" in step and "$NUMBA_CACHE_DIR" in step for step in steps[warm:])
     assert e["TETHER_PLANT"] == "hardware"  # the simulated plant is an explicit choice
     assert e["TETHER_RIG_CONFIG"] == "/data/rig.toml"
 
@@ -135,8 +146,9 @@ def test_rig_example_shipped_in_the_image_is_valid() -> None:
 
 
 def test_installs_the_wheel_after_a_dependency_layer() -> None:
-    """Not editable (the wheel carries the dashboard); the dependencies are installed from
-    pyproject.toml alone, before the code is copied, so a code change reuses that layer."""
+    """Not editable (the wheel carries the dashboard); the dependencies are installed from the
+    lock's runtime part alone, with hashes and without resolving anything, before the code is
+    copied, so a code change reuses that layer."""
     ins = instructions()
     runs = [(i, rest) for i, (keyword, rest) in enumerate(ins) if keyword == "RUN"]
     assert not any(re.search(r"pip install[^&]*\s-e\s", rest) for _, rest in runs)
@@ -144,21 +156,35 @@ def test_installs_the_wheel_after_a_dependency_layer() -> None:
     deps = [i for i, rest in runs if "requirements.txt" in rest and "pip install" in rest]
     wheel = [i for i, rest in runs if "pip wheel" in rest and ".whl" in rest]
     assert deps and wheel, runs
-    assert copies["pyproject.toml"] < deps[0] < min(copies[d] for d in ("app", "static"))
+    (dep_run,) = [rest for i, rest in runs if i == deps[0]]
+    assert "--require-hashes" in dep_run and "--no-deps" in dep_run
+    assert copies["docker/requirements.txt"] < deps[0] < min(copies[d] for d in ("app", "static"))
     assert max(copies[d] for d in ("app", "controller", "hardware", "static")) < wheel[0]
 
 
-def test_dependency_layer_reads_pyproject_dependencies() -> None:
-    """The RUN of the dependency layer, executed here: it lists exactly [project] dependencies."""
-    import subprocess
-    import sys
+def test_dependency_layer_is_the_runtime_part_of_the_lock() -> None:
+    """docker/requirements.txt pins every [project] dependency, each with its hashes, and nothing
+    of the test tools (scripts/lock.sh --check compares it with ``uv export`` in CI)."""
     import tomllib
 
-    (run,) = [r for k, r in instructions() if k == "RUN" and "requirements.txt" in r]
-    extract = run.split("&&")[0].strip()
-    code = shlex.split(extract.split(">")[0])[2]
-    out = subprocess.run(
-        [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True
-    ).stdout.split()
+    from packaging.requirements import Requirement
+    from packaging.utils import canonicalize_name
+
+    text = (ROOT / "docker" / "requirements.txt").read_text(encoding="utf-8")
+    entries = re.sub(r"\\\n", " ", text).splitlines()
+    pinned = {}
+    for line in entries:
+        if not line.strip() or line.lstrip().startswith("#"):
+            continue
+        requirement, *hashes = line.split(" --hash=")
+        req = Requirement(requirement.strip())
+        assert hashes and all(h.strip().startswith("sha256:") for h in hashes), line[:80]
+        assert [s.operator for s in req.specifier] == ["=="], line[:80]
+        pinned[canonicalize_name(req.name)] = req
     with (ROOT / "pyproject.toml").open("rb") as f:
-        assert out == tomllib.load(f)["project"]["dependencies"]
+        project = tomllib.load(f)["project"]
+    for dependency in project["dependencies"]:
+        assert canonicalize_name(Requirement(dependency).name) in pinned, dependency
+    for tool in project["optional-dependencies"]["test"]:
+        name = canonicalize_name(Requirement(tool).name)
+        assert name not in pinned or name == "httpx", tool  # httpx is a runtime dependency too

@@ -1,5 +1,6 @@
-"""The image's steps without Docker: build the wheel, install it into a fresh venv, and run
-`tetherctl serve` as an unprivileged user with the Dockerfile's environment (issue 11).
+"""The image's steps without Docker: build the wheel, install the lock's runtime part and then
+the wheel into a fresh venv with pip, and run `tetherctl serve` as an unprivileged user with the
+Dockerfile's environment (issues 11, 18).
 
 The venv has no access to the source tree's packages (no --system-site-packages, the source is
 copied elsewhere and deleted before the server starts), so the dashboard must come from the
@@ -85,9 +86,11 @@ def installed(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
     (wheel,) = wheels.glob("tetherctl-*.whl")
     venv = base / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=120)
-    subprocess.run(
-        [str(venv / "bin" / "pip"), "install", "-q", str(wheel)], check=True, timeout=1200
-    )
+    pip = [str(venv / "bin" / "pip"), "install", "-q", "--disable-pip-version-check"]
+    # as the image does: the lock's runtime part with its hashes, then the wheel alone
+    locked = ["--require-hashes", "--no-deps", "-r", str(ROOT / "docker" / "requirements.txt")]
+    subprocess.run([*pip, *locked], check=True, timeout=1200)
+    subprocess.run([*pip, "--no-deps", str(wheel)], check=True, timeout=600)
     for path in [base, *base.rglob("*")]:  # readable by the unprivileged user
         if not path.is_symlink():
             path.chmod(path.stat().st_mode | 0o044 | (0o011 if path.is_dir() else 0))
