@@ -13,7 +13,6 @@ import sys
 import tomllib
 from pathlib import Path
 
-
 ROOT = Path(__file__).resolve().parents[2]
 UV = Path(sys.executable).parent / "uv"
 ENV = {**os.environ, "UV_PYTHON_DOWNLOADS": "never", "UV_OFFLINE": "1"}
@@ -74,7 +73,8 @@ def test_every_runtime_package_has_a_wheel_for_x86_64_and_aarch64() -> None:
 
 def test_the_platform_check_can_fail() -> None:
     """A runtime package without an aarch64 wheel is named (numba without its wheels)."""
-    spec = importlib.util.spec_from_file_location("check", ROOT / "scripts" / "check-lock-platforms.py")
+    path = ROOT / "scripts" / "check-lock-platforms.py"
+    spec = importlib.util.spec_from_file_location("check_lock_platforms", path)
     assert spec is not None and spec.loader is not None
     check = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(check)
