@@ -160,10 +160,12 @@ def _set_by_rig(cls: Any) -> frozenset[str]:
     )
 
 
-def check_declared(obj: object, prefix: str = "") -> None:
-    """Check every field of ``obj`` against its declared bounds (the first bad one raises)."""
+def check_declared(obj: Any, prefix: str = "") -> None:
+    """Check every field of the dataclass ``obj`` against its declared bounds (the first bad
+    one raises)."""
+    values = dataclasses.asdict(obj)
     for name, bound in declared_bounds(type(obj)).items():
-        bound.check(prefix + name, getattr(obj, name))
+        bound.check(prefix + name, values[name])
 
 
 def _check_float(
@@ -450,8 +452,8 @@ class ControllerConfig:
     def validate(self) -> None:
         """Raise ValueError naming the first bad field (called at construction)."""
         check_declared(self)
-        for name, typ in _SECTIONS.items():
-            section = getattr(self, name)
+        for name, section in self.sections():
+            typ = _SECTIONS[name]
             if not isinstance(section, typ):
                 raise ValueError(f"{name} must be a {typ.__name__}")
             if name == "feeder":  # plain physical parameters (the plant uses them too)
@@ -495,13 +497,23 @@ class ControllerConfig:
         """Nominal tick period 1 / loop_hz."""
         return 1.0 / self.loop_hz
 
+    def sections(self) -> tuple[tuple[str, object], ...]:
+        """Every section by name (the fields that are records of their own)."""
+        return (
+            ("feeder", self.feeder),
+            ("gains", self.gains),
+            ("limits", self.limits),
+            ("staleness", self.staleness),
+            ("gap", self.gap),
+            ("release", self.release),
+            ("stall", self.stall),
+            ("tension", self.tension),
+            ("usv", self.usv),
+        )
+
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON-compatible nested dict of every field."""
-        out: dict[str, Any] = {}
-        for f in dataclasses.fields(self):
-            v = getattr(self, f.name)
-            out[f.name] = dataclasses.asdict(v) if f.name in _SECTIONS else v
-        return out
+        return dataclasses.asdict(self)
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> ControllerConfig:

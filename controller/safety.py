@@ -3,7 +3,8 @@ stall, mode requirements.
 
 Pure judgements on time-stamped samples; the tick (controller.step) turns them into the
 fail-safe reactions of docs/control.md (hold the feeder, fall back to a fixed gap target,
-switch the motor off) and alarms. Staleness is judged here from the samples' own time stamps,
+switch the motor off) and alarms; what each mode needs is the mode table's
+(controller.mode_table). Staleness is judged here from the samples' own time stamps,
 never by the drivers (hardware/interfaces.py).
 """
 
@@ -13,6 +14,7 @@ import math
 from dataclasses import dataclass
 
 from controller.commands import Mode
+from controller.mode_table import Need, Outer, spec
 from controller.params import FeederParams
 from controller.signals import FeederFault, FeederFeedback
 
@@ -143,18 +145,6 @@ def feedback_implausibility(
     return None
 
 
-# What each mode needs. Every mode that drives the motor needs fresh feeder feedback.
-POWERED_MODES = frozenset(
-    {Mode.GAP, Mode.LENGTH, Mode.RELEASE, Mode.ROV_SPEED, Mode.GAP_PD, Mode.HYBRID}
-)
-BRAKED_MODES = frozenset({Mode.HOLD, Mode.FIXED_NO_COMPLIANT, Mode.PASSIVE, Mode.PASSIVE_SLACK})
-FREE_MODES = frozenset({Mode.PASSIVE_TAUT})
-GAP_MODES = frozenset({Mode.GAP, Mode.GAP_PD, Mode.HYBRID})  # hold when the gap is unknown
-VEHICLE_MODES = frozenset({Mode.ROV_SPEED})  # hold without vehicle telemetry
-VEHICLE_FALLBACK_MODES = frozenset({Mode.GAP, Mode.HYBRID})  # fixed fallback target instead
-AUTO_RELEASE_MODES = frozenset({Mode.GAP, Mode.LENGTH})  # the Figure 14 modes
-
-
 @dataclass(frozen=True, slots=True)
 class InputVerdict:
     """Freshness of the three inputs at one tick."""
@@ -178,13 +168,14 @@ def refusal_reason(
     max_vehicle_s: float,
     stall_latched: bool = False,
 ) -> str:
-    """Why switching to ``mode`` is refused now ('' = allowed). HOLD is never refused."""
+    """Why switching to ``mode`` is refused now ('' = allowed): what the mode table says the
+    mode needs (controller.mode_table). A mode that does not drive the motor is never
+    refused."""
     label = mode.value
-    if mode in BRAKED_MODES:
+    s = spec(mode)
+    if not s.powered:
         return ""
-    if mode in FREE_MODES:
-        return ""
-    if stall_latched and mode == Mode.RELEASE:
+    if stall_latched and s.outer is Outer.RELEASE:
         return (
             "release refused: an encoder stall fault is latched; send a mode command to "
             "clear it first"
@@ -198,7 +189,7 @@ def refusal_reason(
         return f"{label} mode refused: {v.feeder_problem}."
     if v.feeder_implausible is not None:
         return f"{label} mode refused: the feeder feedback is implausible ({v.feeder_implausible})."
-    if mode in GAP_MODES:
+    if s.gap is Need.REQUIRED:
         if not v.flex_fresh:
             return (
                 f"{label} mode needs the flex sensor (gap), but "
@@ -206,7 +197,7 @@ def refusal_reason(
             )
         if not gap_known:
             return f"{label} mode needs the gap, but the flex reading is invalid."
-    if mode in VEHICLE_MODES and not v.vehicle_fresh:
+    if s.vehicle is Need.REQUIRED and not v.vehicle_fresh:
         return (
             f"{label} mode needs the ROV speed, but "
             f"{describe_age('vehicle telemetry', v.vehicle_age_s, max_vehicle_s)}."

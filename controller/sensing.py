@@ -157,8 +157,12 @@ class FlexCalibration:
         hi = _finite("signal_max_ohm", self.signal_max_ohm)
         if not lo < hi:
             raise ValueError(f"signal range is empty: signal_min_ohm {lo} >= signal_max_ohm {hi}")
-        for name in ("rms_residual_m", "max_residual_m", "monotonic_tolerance_m"):
-            v = _finite(name, getattr(self, name))
+        for name, value in (
+            ("rms_residual_m", self.rms_residual_m),
+            ("max_residual_m", self.max_residual_m),
+            ("monotonic_tolerance_m", self.monotonic_tolerance_m),
+        ):
+            v = _finite(name, value)
             if v < 0.0:
                 raise ValueError(f"{name} must be >= 0, got {v}")
         if not 0.0 <= self.monotonic_tolerance_m <= 0.05:
@@ -406,14 +410,14 @@ class FlexChainConfig:
             raise ValueError(f"adc_max must be an integer, got {self.adc_max!r}")
         if not 255 <= self.adc_max <= 2**24 - 1:
             raise ValueError(f"adc_max must be in 255 .. 16777215, got {self.adc_max}")
-        for name, lo, hi in (
-            ("supply_v", 0.5, 48.0),
-            ("divider_resistance_ohm", 100.0, 1.0e7),
-            ("reference_resistance_ohm", 100.0, 1.0e7),
-            ("filter_time_constant_s", 0.0, 2.0),
-            ("filter_reset_after_s", 0.01, 60.0),
+        for name, value, lo, hi in (
+            ("supply_v", self.supply_v, 0.5, 48.0),
+            ("divider_resistance_ohm", self.divider_resistance_ohm, 100.0, 1.0e7),
+            ("reference_resistance_ohm", self.reference_resistance_ohm, 100.0, 1.0e7),
+            ("filter_time_constant_s", self.filter_time_constant_s, 0.0, 2.0),
+            ("filter_reset_after_s", self.filter_reset_after_s, 0.01, 60.0),
         ):
-            v = _finite(name, getattr(self, name))
+            v = _finite(name, value)
             if not lo <= v <= hi:
                 raise ValueError(f"{name} must be in {lo:g} .. {hi:g}, got {v:g}")
         if not isinstance(self.calibration, FlexCalibration):

@@ -201,8 +201,12 @@ class ValidityCriteria:
     added_mass_coefficient: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("d_min_m", "d_max_m", "xi_threshold", "speed_sum_m_s"):
-            value = getattr(self, name)
+        for name, value in (
+            ("d_min_m", self.d_min_m),
+            ("d_max_m", self.d_max_m),
+            ("xi_threshold", self.xi_threshold),
+            ("speed_sum_m_s", self.speed_sum_m_s),
+        ):
             if not math.isfinite(value) or value <= 0.0:
                 raise ValueError(f"{name} must be finite and > 0, got {value!r}")
         if self.d_min_m >= self.d_max_m:

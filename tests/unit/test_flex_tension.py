@@ -29,6 +29,7 @@ from controller.signals import (
     VehicleTelemetry,
 )
 from controller.step import FeederController, TickInputs, TickOutput
+from controller.targets import tension_extra_m_s
 from tests.doubles import GapReadingStub
 
 DT = 0.04
@@ -423,8 +424,7 @@ def test_a_trimmed_flex_confirmed_stretched_by_the_tension_pays_out_faster() -> 
 
 def test_the_tension_guard_is_bounded() -> None:
     cfg = replace(BASE, tension=replace(BASE.tension, payout_gain_m_s_n=1.0, max_extra_m_s=0.1))
-    c = FeederController(cfg, ConstantModel(), TrimmedFlex(VWheel(cfg)))
-    assert c._tension_extra_m_s(None) == 0.0
-    assert c._tension_extra_m_s(0.99) == 0.0
-    assert c._tension_extra_m_s(1.05) == pytest.approx(0.05)
-    assert c._tension_extra_m_s(50.0) == pytest.approx(0.1)
+    assert tension_extra_m_s(None, cfg) == 0.0
+    assert tension_extra_m_s(0.99, cfg) == 0.0
+    assert tension_extra_m_s(1.05, cfg) == pytest.approx(0.05)
+    assert tension_extra_m_s(50.0, cfg) == pytest.approx(0.1)
