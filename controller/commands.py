@@ -146,3 +146,7 @@ class ControllerStatus:
     # the USV carrying the feeder (issue 14): controller.usv.UsvState's value, the ROV's offset
     usv_state: str = "none"
     usv_offset_m: float | None = None
+    # the operator's targets the core holds (SetTargets): gap mode's fixed target instead of
+    # the model's, and the line-speed limit below the configured one (None: not set)
+    gap_override_m: float | None = None
+    max_line_speed_m_s: float | None = None

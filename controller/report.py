@@ -24,6 +24,8 @@ class ModeReport:
     target_length_m: float | None  # length mode's target
     target_line_speed_m_s: float  # what the speed loop tracks
     release_remaining_m: float | None
+    gap_override_m: float | None = None  # the operator's fixed gap target (gap mode)
+    max_line_speed_m_s: float | None = None  # the operator's line-speed limit
 
 
 def controller_status(
@@ -57,6 +59,8 @@ def controller_status(
         alarms=alarms,
         usv_state=usv.state.value,
         usv_offset_m=usv.offset_m,
+        gap_override_m=state.gap_override_m,
+        max_line_speed_m_s=state.max_line_speed_m_s,
     )
 
 

@@ -473,6 +473,8 @@ class FeederController:
             release_remaining_m=self._release.remaining_m(
                 m.ticks, self._feeder.length.metres_per_tick
             ),
+            gap_override_m=self._targets.gap_override_m,
+            max_line_speed_m_s=self._targets.max_line_speed_m_s,
         )
         status = controller_status(m, tg, state, command, alarms, usv)
         tether = tether_status(m, tg, self._mode, command, alarms)
