@@ -11,6 +11,8 @@ from dataclasses import dataclass
 from controller.commands import Alarm, AlarmCode, Severity
 from controller.config import ControllerConfig
 from controller.drive import DragVerdict
+from controller.faults import LatchedFault
+from controller.length import LengthDoubt
 from controller.measure import Measurements
 from controller.mode_table import Need, Outer, spec
 from controller.release import ReleaseWatch
@@ -35,6 +37,8 @@ class AlarmFacts:
     drag: DragVerdict
     stall_latched: bool
     gap_override: bool  # the operator fixed gap mode's target (no ROV speed needed)
+    latched: tuple[LatchedFault, ...] = ()  # hardware faults held until a person re-arms
+    doubt: LengthDoubt | None = None  # why the length is not proven
 
 
 def _grace_message(f: AlarmFacts, flex_why: str, config: ControllerConfig) -> str:
@@ -68,8 +72,8 @@ def _feeder_alarms(f: AlarmFacts, config: ControllerConfig) -> list[ActiveAlarm]
         out.append((AlarmCode.FEEDER_FAULT, Severity.CRITICAL, f"Feeder held: {v.feeder_problem}."))
     if v.feeder_implausible is not None:
         msg = (
-            f"Feeder held: implausible feedback, the {v.feeder_implausible}; it clears "
-            f"on the next plausible sample."
+            f"Feeder held: implausible feedback, the {v.feeder_implausible}; it is latched "
+            f"until you re-select a mode."
         )
         out.append((AlarmCode.FEEDER_IMPLAUSIBLE, Severity.CRITICAL, msg))
     if f.stall_latched:
@@ -144,11 +148,30 @@ def _line_alarms(f: AlarmFacts, config: ControllerConfig) -> list[ActiveAlarm]:
     lim, rc = config.limits, config.release
     tg = f.targets
     out: list[ActiveAlarm] = []
+    doubt = f.doubt
+    travel = config.length.uncertain_travel_m
+    if doubt is not None:
+        msg = (
+            f"Length not proven: {doubt.reason}. Length mode and releases are refused, and "
+            f"the feeder moves at most {travel:.2f} m either way from {doubt.anchor_m:.2f} m, "
+            f"until you confirm the length or re-reference it at a mark on the tether."
+        )
+        out.append((AlarmCode.LENGTH_UNCERTAIN, Severity.WARNING, msg))
     if tg.limits.at_max:
         msg = f"Deployed length at the maximum {lim.max_length_m:.2f} m: no further payout."
+        if doubt is not None and doubt.anchor_m + travel < lim.max_length_m:
+            msg = (
+                f"Deployed length {travel:.2f} m above {doubt.anchor_m:.2f} m, as far as an "
+                f"unproven length may go: no further payout until the length is proven."
+            )
         out.append((AlarmCode.LENGTH_MAX, Severity.WARNING, msg))
     if tg.limits.at_min:
         msg = f"Deployed length at the minimum {lim.min_length_m:.2f} m: no further haul-in."
+        if doubt is not None and doubt.anchor_m - travel > lim.min_length_m:
+            msg = (
+                f"Deployed length {travel:.2f} m below {doubt.anchor_m:.2f} m, as far as an "
+                f"unproven length may go: no further haul-in until the length is proven."
+            )
         out.append((AlarmCode.LENGTH_MIN, Severity.WARNING, msg))
     if f.watch.stretched_long:
         msg = (
@@ -169,11 +192,29 @@ def _line_alarms(f: AlarmFacts, config: ControllerConfig) -> list[ActiveAlarm]:
     return out
 
 
-def active_alarms(f: AlarmFacts, config: ControllerConfig) -> list[ActiveAlarm]:
-    """Every alarm this tick's facts raise, in a fixed order: the feeder, the gap, the
-    vehicle, the line (length limits, stretched, the USV, a drag)."""
+def _latched_alarms(f: AlarmFacts, live: list[ActiveAlarm]) -> list[ActiveAlarm]:
+    """A latched hardware fault whose live alarm has gone (or never had one): what happened
+    and what re-arms."""
+    now = {code for code, _, _ in live}
     return [
-        *_feeder_alarms(f, config),
+        (
+            fault.code,
+            Severity.CRITICAL,
+            f"{fault.message}; the feeder holds until you re-select a mode (re-arm).",
+        )
+        for fault in f.latched
+        if fault.code not in now
+    ]
+
+
+def active_alarms(f: AlarmFacts, config: ControllerConfig) -> list[ActiveAlarm]:
+    """Every alarm this tick's facts raise, in a fixed order: the feeder, the latched hardware
+    faults, the gap, the vehicle, the line (the length's proof and limits, stretched, the USV,
+    a drag)."""
+    feeder = _feeder_alarms(f, config)
+    return [
+        *feeder,
+        *_latched_alarms(f, feeder),
         *_gap_alarms(f, config),
         *_vehicle_alarms(f, config),
         *_line_alarms(f, config),

@@ -43,6 +43,10 @@ class AlarmCode(enum.StrEnum):
     LINE_DRAGGED = "line_dragged"  # the ROV pulls the line out faster than the feeder's target
     # gap mode without a usable flex reading, on its grace: the ROV speed and the tension guard
     GAP_DEGRADED = "gap_degraded"
+    # issue 20: what the core proves about the feeder, latched until a person acts
+    MOTION_MISMATCH = "motion_mismatch"  # the line does not move the way the motor is driven
+    BOARD_RESTARTED = "board_restarted"  # the feeder board rebooted (its count started again)
+    LENGTH_UNCERTAIN = "length_uncertain"  # the length is carried over, not proven
 
 
 class Severity(enum.StrEnum):
@@ -98,7 +102,17 @@ class SetUsvFollow:
     source: str = "operator"
 
 
-OperatorCommand = SetMode | SetTargets | Release | Stop | SetUsvFollow
+@dataclass(frozen=True, slots=True)
+class ReferenceLength:
+    """The deployed length is proven by a person (issue 20): ``length_m`` read at a mark on the
+    tether, or None to confirm the length the core shows. Refused while the feeder steers on
+    the length (length mode, a release)."""
+
+    length_m: float | None = None
+    source: str = "operator"
+
+
+OperatorCommand = SetMode | SetTargets | Release | Stop | SetUsvFollow | ReferenceLength
 
 
 @dataclass(frozen=True, slots=True)
@@ -150,3 +164,7 @@ class ControllerStatus:
     # the model's, and the line-speed limit below the configured one (None: not set)
     gap_override_m: float | None = None
     max_line_speed_m_s: float | None = None
+    # issue 20: the deployed length is proven (False: carried over, confirm or re-reference it)
+    length_certain: bool = True
+    # a hardware fault is latched: the feeder holds until a person re-selects a mode
+    rearm_required: bool = False

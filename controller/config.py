@@ -429,6 +429,46 @@ class UsvFollowConfig:
 
 
 @dataclass(frozen=True, slots=True)
+class MotionConfig:
+    """Proven motion (issue 20; docs/control.md "What latches"): the line moves the way the
+    speed loop drives it. While the motor is powered with a target line speed of at least
+    ``min_speed_m_s``, a measured speed that disagrees for ``time_s`` is a critical
+    MOTION_MISMATCH (a reversed encoder or motor, a broken coupling), latched in hold until a
+    person re-arms: paying out, a speed under ``slow_fraction`` of the target (opposite sign
+    included); hauling in, under ``slow_fraction`` of the target with the line not going out,
+    or faster than the target by ``overspeed_margin_m_s``. The line going out faster than
+    asked is the ROV dragging it (limits.drag_*), never a mismatch. Always on."""
+
+    enabled: Annotated[Literal[True], doc("a motor that moves the wrong way is never powered")] = (
+        True
+    )
+    # below this target the measured speed says too little (sensor noise, the first ticks)
+    min_speed_m_s: Annotated[float, Interval(ge=0.02, le=0.5)] = 0.1
+    slow_fraction: Annotated[float, Interval(gt=0.0, le=0.5)] = 0.1
+    overspeed_margin_m_s: Annotated[float, Interval(ge=0.05, le=1.0)] = 0.2
+    # the motor (time constant 0.08 s) reaches 90 % of a step in 0.2 s: 0.5 s is 2.5x that
+    time_s: Annotated[float, Interval(gt=0.0, le=2.0)] = 0.5
+
+    def __post_init__(self) -> None:
+        check_declared(self, "motion.")
+
+
+@dataclass(frozen=True, slots=True)
+class LengthConfig:
+    """The deployed length while it is uncertain (issue 20; docs/control.md "A length that
+    survives restarts"): after a board or host restart, or an encoder jump, the length is
+    carried over but unproven until the operator confirms or re-references it. Meanwhile the
+    modes that steer on the length are refused, and every powered mode may move the line at
+    most ``uncertain_travel_m`` either way from where the doubt began (the length limits
+    cannot be trusted on an unproven length)."""
+
+    uncertain_travel_m: Annotated[float, Interval(ge=0.0, le=TETHER_LENGTH_MAX_M)] = 3.0
+
+    def __post_init__(self) -> None:
+        check_declared(self, "length.")
+
+
+@dataclass(frozen=True, slots=True)
 class ControllerConfig:
     """Everything the feeder controller needs besides its inputs (Figure 14)."""
 
@@ -445,6 +485,8 @@ class ControllerConfig:
     stall: StallConfig = field(default_factory=StallConfig)
     tension: TensionConfig = field(default_factory=TensionConfig)
     usv: UsvFollowConfig = field(default_factory=UsvFollowConfig)
+    motion: MotionConfig = field(default_factory=MotionConfig)
+    length: LengthConfig = field(default_factory=LengthConfig)
 
     def __post_init__(self) -> None:
         self.validate()
@@ -509,6 +551,8 @@ class ControllerConfig:
             ("stall", self.stall),
             ("tension", self.tension),
             ("usv", self.usv),
+            ("motion", self.motion),
+            ("length", self.length),
         )
 
     def to_dict(self) -> dict[str, Any]:
@@ -557,4 +601,6 @@ _SECTIONS: dict[str, type[Any]] = {
     "stall": StallConfig,
     "tension": TensionConfig,
     "usv": UsvFollowConfig,
+    "motion": MotionConfig,
+    "length": LengthConfig,
 }

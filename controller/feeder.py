@@ -106,6 +106,11 @@ class LengthCounter:
         self._t_s = t_s
         self.rebases += 1
 
+    def set_length(self, length_m: float) -> None:
+        """The deployed length is ``length_m`` now (a reference): count on from here."""
+        self._length0_m = length_m
+        self._ticks0 = self._ticks
+
     def rebase(self, feeder: FeederParams) -> None:
         """New wheel radius / tick count: keep the current length, count from here."""
         self._length0_m = self.length_m

@@ -17,11 +17,12 @@ from typing import Protocol
 
 from controller.config import ControllerConfig
 from controller.feeder import line_speed_m_s, tension_estimate_n
-from controller.length import LengthTracker
+from controller.length import CarriedLength, LengthTracker
 from controller.modes import GapRate
 from controller.safety import (
     EncoderStallDetector,
     InputVerdict,
+    encoder_jump,
     feedback_implausibility,
     feedback_numbers_ok,
     feedback_problem,
@@ -115,30 +116,63 @@ class Measurements:
     tension_n: float | None = None
     flex_in_range: bool = True  # the last flex reading was not trimmed
     flex_reason: str = ""  # why the last flex reading is invalid ('' when valid)
+    pwm_applied: float = 0.0  # the duty the board applied (fresh, plausible sample; else 0)
 
 
 @dataclass(frozen=True, slots=True)
 class FeederObservation:
     """What one feeder sample changed: the measured line speed, a re-based count (the ticks
-    the count moved by, for a release in progress) and a stall latched by this sample."""
+    the count moved by, for a release in progress), a stall latched by this sample, and the
+    hardware faults it showed (a board restart, an encoder jump: one sentence each)."""
 
     line_speed_m_s: float = 0.0
     rebased_by_ticks: int | None = None
     stall_latched: bool = False
+    restarted: str = ""  # the board restarted: why the core thinks so
+    jumped: str = ""  # the count jumped further than the wheel can turn
+
+
+def _restart(fb: FeederFeedback, last: FeederFeedback | None) -> str:
+    """Why ``fb`` comes from a board that restarted since ``last`` ('' when it does not): its
+    boot counter moved on, or its own clock went back."""
+    if last is None:
+        return ""
+    cause = fb.board_reset_cause
+    names = "|".join(c.name or "?" for c in type(cause) if c and cause & c) if cause else ""
+    why = f" (reset cause {names})" if names else ""
+    away = max(fb.t_s - last.t_s, 0.0)
+    boot, last_boot = fb.board_boot, last.board_boot
+    if boot is not None and last_boot is not None and boot != last_boot:
+        return (
+            f"the feeder board restarted (boot {last_boot} -> {boot}){why} "
+            f"{away:.1f} s after its last sample"
+        )
+    up, last_up = fb.board_uptime_s, last.board_uptime_s
+    if up is not None and last_up is not None and up < last_up:
+        return (
+            f"the feeder board restarted (its clock went back from {last_up:.1f} s to "
+            f"{up:.1f} s){why} {away:.1f} s after its last sample"
+        )
+    return ""
 
 
 class FeederMonitor:
     """The feeder board's samples, judged (docs/control.md "Implausible feedback", "Encoder
-    stall"): owns the length tracker, the stall detector and the implausibility latch. A new
-    sample (seq, t_s) is judged once; an implausible one is not data (the length and the stall
-    keep the last plausible sample) and stays latched until the next new, plausible sample."""
+    stall", "What latches"): owns the length tracker, the stall detector and the
+    implausibility verdict. A new sample (seq, t_s) is judged once: first whether the board
+    restarted since the last usable sample (its count then starts again: re-based, the length
+    doubted), then whether it can be true; an implausible one is not data (the length and the
+    stall keep the last plausible sample) and the verdict stays until the next new, plausible
+    sample."""
 
-    def __init__(self, config: ControllerConfig) -> None:
-        self.length = LengthTracker(config.initial_length_m, config.feeder)
+    def __init__(self, config: ControllerConfig, carried: CarriedLength | None = None) -> None:
+        self.length = LengthTracker(config.initial_length_m, config.feeder, carried)
         self.stall = EncoderStallDetector()
-        self.implausible: str | None = None  # why the newest sample cannot be true (latched)
+        self.implausible: str | None = None  # why the newest sample cannot be true
         self._key: tuple[int, float] | None = None  # (seq, t_s) of the last sample judged
         self._previous: FeederFeedback | None = None  # the sample before it (jump reference)
+        self._usable: FeederFeedback | None = None  # the last sample with usable numbers
+        self._broken = False  # a count jumped since the last counted sample
 
     def observe(self, fb: FeederFeedback, config: ControllerConfig) -> FeederObservation:
         """Judge a sample; from a usable, plausible one: the length, the stall detector and
@@ -147,15 +181,26 @@ class FeederMonitor:
             return FeederObservation()
         key = (fb.seq, fb.t_s)
         new = key != self._key
+        restarted = ""
         if new:
             self._key = key
+            restarted = _restart(fb, self._usable)
+            self._usable = fb
+            if restarted:  # a new count: nothing to compare it with
+                self._previous = None
+                self.length.restarted(fb.encoder_ticks, fb.t_s, restarted)
             self.implausible = feedback_implausibility(
                 fb, self._previous, config.feeder, config.dt_s
             )
+            jumped_here = encoder_jump(fb, self._previous, config.feeder, config.dt_s)
+            self._broken = self._broken or jumped_here is not None
             self._previous = fb
         if self.implausible is not None:
-            return FeederObservation()
-        rebased = self.length.count(fb.encoder_ticks, fb.t_s, config)
+            return FeederObservation(restarted=restarted)
+        before = self.length.ticks
+        jumped = self.length.count(fb.encoder_ticks, fb.t_s, config, self._broken) or ""
+        self._broken = False
+        rebased = fb.encoder_ticks - before if jumped and before is not None else None
         latched = False
         ticks = self.length.ticks
         sc = config.stall
@@ -164,7 +209,7 @@ class FeederMonitor:
             now = self.stall.update(fb.t_s, ticks, fb.pwm_applied, sc.pwm, sc.time_s)
             latched = now and not was
         speed = line_speed_m_s(fb.wheel_speed_rad_s, config.feeder.wheel_radius_m)
-        return FeederObservation(speed, rebased, latched)
+        return FeederObservation(speed, rebased, latched, restarted, jumped)
 
 
 @dataclass(slots=True)
@@ -298,4 +343,5 @@ def measurements(
         ),
         flex_in_range=gap.in_range,
         flex_reason=gap.reason,
+        pwm_applied=fb.pwm_applied if fb is not None and feeder_fresh and plausible else 0.0,
     )

@@ -89,10 +89,12 @@ def release_refusal(
     release: ReleaseSupervisor,
     length: LengthTracker,
     stall_latched: bool,
+    latched_fault: str,
     config: ControllerConfig,
 ) -> str:
     """Why a release of ``length_m`` at ``speed_m_s`` cannot start now ('' when it can): not a
-    release, one in progress, what the mode table says a release needs, no encoder count, or
+    release, one in progress, what the mode table says a release needs (a proven length
+    included), a latched hardware fault a bare release may not re-arm, no encoder count, or
     past the maximum length."""
     bad = release_problem(length_m, speed_m_s)
     if bad:
@@ -110,6 +112,8 @@ def release_refusal(
         st.flex_max_age_s,
         st.vehicle_max_age_s,
         stall_latched=stall_latched,
+        length_doubt=length.doubt.reason if length.doubt is not None else "",
+        latched_fault=latched_fault,
     )
     if reason:
         return reason

@@ -26,6 +26,8 @@ class ModeReport:
     release_remaining_m: float | None
     gap_override_m: float | None = None  # the operator's fixed gap target (gap mode)
     max_line_speed_m_s: float | None = None  # the operator's line-speed limit
+    length_certain: bool = True  # the deployed length is proven
+    rearm_required: bool = False  # a hardware fault is latched
 
 
 def controller_status(
@@ -61,6 +63,8 @@ def controller_status(
         usv_offset_m=usv.offset_m,
         gap_override_m=state.gap_override_m,
         max_line_speed_m_s=state.max_line_speed_m_s,
+        length_certain=state.length_certain,
+        rearm_required=state.rearm_required,
     )
 
 

@@ -133,16 +133,25 @@ def feedback_implausibility(
             f"supply voltage {supply:.2f} V is below the board's {feeder.min_supply_v:.2f} V "
             f"undervoltage threshold, and the board did not flag it"
         )
-    if previous is not None:
-        jump = fb.encoder_ticks - previous.encoder_ticks
-        dt = fb.t_s - previous.t_s
-        allowed = encoder_travel_allowed_ticks(dt, feeder, period_s)
-        if abs(jump) > allowed:
-            return (
-                f"encoder count jumped by {jump} ticks between samples {max(dt, 0.0):.3f} s "
-                f"apart (at most {math.floor(allowed)} ticks are possible)"
-            )
-    return None
+    return encoder_jump(fb, previous, feeder, period_s)
+
+
+def encoder_jump(
+    fb: FeederFeedback, previous: FeederFeedback | None, feeder: FeederParams, period_s: float
+) -> str | None:
+    """Why the count of ``fb`` cannot follow from ``previous``'s (None: it can, or there is no
+    previous): it moved further than :func:`encoder_travel_allowed_ticks`."""
+    if previous is None:
+        return None
+    jump = fb.encoder_ticks - previous.encoder_ticks
+    dt = fb.t_s - previous.t_s
+    allowed = encoder_travel_allowed_ticks(dt, feeder, period_s)
+    if abs(jump) <= allowed:
+        return None
+    return (
+        f"encoder count jumped by {jump} ticks between samples {max(dt, 0.0):.3f} s "
+        f"apart (at most {math.floor(allowed)} ticks are possible)"
+    )
 
 
 @dataclass(frozen=True, slots=True)
@@ -167,10 +176,13 @@ def refusal_reason(
     max_flex_s: float,
     max_vehicle_s: float,
     stall_latched: bool = False,
+    length_doubt: str = "",
+    latched_fault: str = "",
 ) -> str:
     """Why switching to ``mode`` is refused now ('' = allowed): what the mode table says the
     mode needs (controller.mode_table). A mode that does not drive the motor is never
-    refused."""
+    refused. ``length_doubt``: why the length is not proven ('' when it is);
+    ``latched_fault``: a hardware fault a bare release command may not re-arm."""
     label = mode.value
     s = spec(mode)
     if not s.powered:
@@ -189,6 +201,16 @@ def refusal_reason(
         return f"{label} mode refused: {v.feeder_problem}."
     if v.feeder_implausible is not None:
         return f"{label} mode refused: the feeder feedback is implausible ({v.feeder_implausible})."
+    if latched_fault and s.outer is Outer.RELEASE:
+        return (
+            f"release refused: a hardware fault is latched ({latched_fault}); re-select a mode "
+            f"to re-arm first."
+        )
+    if length_doubt and s.length is Need.REQUIRED:
+        return (
+            f"{label} mode refused: the deployed length is not proven ({length_doubt}); "
+            f"confirm it or re-reference it at a mark on the tether first."
+        )
     if s.gap is Need.REQUIRED:
         if not v.flex_fresh:
             return (

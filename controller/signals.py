@@ -27,19 +27,35 @@ class FeederFault(enum.IntFlag):
     DRIVER = 32  # motor driver chip fault
 
 
+class ResetCause(enum.IntFlag):
+    """Why the feeder board last started (the AVR's MCUSR bits; docs/feeder-protocol.md)."""
+
+    NONE = 0
+    POWER_ON = 1
+    EXTERNAL = 2  # the reset pin: on an Uno also the USB-serial chip when a port is opened
+    BROWN_OUT = 4  # the supply sagged below the brown-out level
+    WATCHDOG = 8  # the MCU's own watchdog (a firmware hang)
+
+
 @dataclass(frozen=True, slots=True)
 class FeederFeedback:
     """One sample from the feeder board (board -> host)."""
 
     t_s: float
     seq: int
-    encoder_ticks: int  # cumulative signed count since power-up, payout positive
+    encoder_ticks: int  # cumulative signed count since the board's boot, payout positive
     wheel_speed_rad_s: float  # measured by the board from the encoder, payout positive
     pwm_applied: float  # duty in [-1, 1] actually applied by the board
     motor_current_a: float
     supply_voltage_v: float
     faults: FeederFault = FeederFault.NONE
     brake_engaged: bool = False
+    # The board's own account of its life (None: not reported): its clock since its boot,
+    # which a restart sets back, and its boot counter, which every boot moves on; the core
+    # judges a restart from them (controller.length), as it judges everything else.
+    board_uptime_s: float | None = None
+    board_boot: int | None = None
+    board_reset_cause: ResetCause = ResetCause.NONE
 
 
 @dataclass(frozen=True, slots=True)

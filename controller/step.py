@@ -36,6 +36,7 @@ from controller.commands import (
     ControllerStatus,
     Mode,
     OperatorCommand,
+    ReferenceLength,
     Release,
     SetMode,
     SetTargets,
@@ -44,7 +45,9 @@ from controller.commands import (
 )
 from controller.config import ControllerConfig
 from controller.drive import FeederDrive
+from controller.faults import FaultLatch, hardware_faults
 from controller.feeder import clamp, length_limit_verdict
+from controller.length import CarriedLength, reference_problem
 from controller.measure import (
     FeederMonitor,
     FeederObservation,
@@ -56,6 +59,7 @@ from controller.measure import (
 )
 from controller.mode_table import Drive, Need, Outer, spec
 from controller.modes import HybridGate, ReleaseRun, TargetGapModel
+from controller.motion import MotionCheck
 from controller.release import (
     ReleaseSupervisor,
     ReleaseWatch,
@@ -138,7 +142,11 @@ class FeederController:
         target_gap: TargetGapModel,
         gap_sensor: GapSensor,
         initial_mode: Mode = Mode.HOLD,
+        carried: CarriedLength | None = None,
     ) -> None:
+        """``carried``: the length the last run left (the runtime persists it), doubted until
+        a person confirms it; without it the configured ``initial_length_m`` is the length at
+        the first encoder sample (the simulated plant's, a test's)."""
         if not isinstance(config, ControllerConfig):
             raise ValueError("config must be a ControllerConfig")
         config.validate()
@@ -151,7 +159,7 @@ class FeederController:
         self._mode: Mode = initial_mode
         self._previous_mode: Mode | None = None
         self._last_t_s: float | None = None
-        self._feeder = FeederMonitor(config)
+        self._feeder = FeederMonitor(config, carried)
         self._gap = GapTracker()
         self._targets = OperatorTargets()
         self._shaper = GapShaper()
@@ -160,6 +168,9 @@ class FeederController:
         self._drive = FeederDrive(config)
         self._release = ReleaseSupervisor()
         self._alarms = AlarmLatch()
+        self._faults = FaultLatch()
+        self._motion = MotionCheck()
+        self._feeder_seen = False  # a fresh feeder sample has been seen (its loss is a fault)
         self._usv = UsvFollower(config.usv)
 
     # ------------------------------------------------------------------ properties
@@ -240,6 +251,7 @@ class FeederController:
         last = self._last_t_s
         dt = cfg.dt_s if last is None else clamp(t - last, 0.0, _MAX_DT_S)
         self._last_t_s = t
+        self._feeder.length.begin(t)
         fb = inputs.feeder
         observed = self._feeder.observe(fb, cfg) if fb is not None else FeederObservation()
         if observed.rebased_by_ticks is not None and self._release.run is not None:
@@ -248,7 +260,8 @@ class FeederController:
             self._switch(Mode.HOLD)
         if inputs.flex is not None:
             self._gap.observe(inputs.flex, self._sensor, cfg.gains.gap_rate_tau_s)
-        return measurements(
+        drive = self._drive
+        m = measurements(
             t,
             dt,
             fb,
@@ -258,10 +271,31 @@ class FeederController:
             observed,
             self._feeder,
             self._gap,
-            self._drive.motor_powered,
+            drive.motor_powered,
             self._usv,
             cfg,
         )
+        # what the core believes of the feeder, proven: a fault latches it in hold
+        # judged while the board drives the motor the way the speed loop's target goes
+        target = drive.line_speed_m_s
+        driven = drive.motor_powered and not drive.drag.yielding and m.feeder_ok
+        driven = driven and m.pwm_applied * target > 0.0
+        motion = self._motion.update(t, target, m.line_speed_m_s, driven, cfg.motion)
+        powered = spec(self._mode).powered
+        faults = hardware_faults(
+            m.verdict,
+            observed.restarted,
+            observed.jumped,
+            motion,
+            powered,
+            self._feeder_seen,
+            cfg,
+        )
+        self._feeder_seen = self._feeder_seen or m.verdict.feeder_fresh
+        new = [self._faults.record(code, why, t) for code, why in faults]
+        if any(new) and powered:
+            self._switch(Mode.HOLD)
+        return m
 
     # ------------------------------------------------------------------ 2. apply commands
     def _apply(self, cmd: OperatorCommand, m: Measurements) -> CommandResult:
@@ -281,6 +315,8 @@ class FeederController:
             return CommandResult(cmd, not reason, reason, t)
         if isinstance(cmd, Release):
             return self._release_command(cmd, cmd.length_m, cmd.speed_m_s, m, clear_stall=False)
+        if isinstance(cmd, ReferenceLength):
+            return self._reference(cmd, m)
         return CommandResult(cmd, False, f"unknown command {type(cmd).__name__}.", t)
 
     def _set_mode(self, cmd: SetMode, m: Measurements) -> CommandResult:
@@ -300,6 +336,7 @@ class FeederController:
             st.feeder_max_age_s,
             st.flex_max_age_s,
             st.vehicle_max_age_s,
+            length_doubt=self._length_doubt(),
         )
         if reason:
             return CommandResult(cmd, False, reason, t)
@@ -312,10 +349,33 @@ class FeederController:
                     return CommandResult(cmd, False, bad, t)
                 target_length = float(cmd.target_length_m)
         self._feeder.stall.clear()
+        self._faults.rearm()  # a person re-selected a mode
         self._switch(mode)
         if spec(mode).outer is Outer.LENGTH:
             self._targets.length_m = target_length
         return CommandResult(cmd, True, "", t)
+
+    def _length_doubt(self) -> str:
+        doubt = self._feeder.length.doubt
+        return doubt.reason if doubt is not None else ""
+
+    def _reference(self, cmd: ReferenceLength, m: Measurements) -> CommandResult:
+        """The operator proves the length: confirms the one shown, or gives the one read at a
+        mark. Refused while the feeder steers on the length."""
+        if spec(self._mode).length is Need.REQUIRED:
+            why = (
+                f"the length cannot be referenced in {self._mode.value} mode, which steers on "
+                f"it: hold the feeder first."
+            )
+            return CommandResult(cmd, False, why, m.t_s)
+        if cmd.length_m is None:
+            self._feeder.length.confirm()
+            return CommandResult(cmd, True, "", m.t_s)
+        bad = reference_problem(cmd.length_m, self._cfg.feeder)
+        if bad:
+            return CommandResult(cmd, False, bad, m.t_s)
+        self._feeder.length.reference(float(cmd.length_m))
+        return CommandResult(cmd, True, "", m.t_s)
 
     def _set_usv_follow(self, cmd: SetUsvFollow, m: Measurements) -> CommandResult:
         """usv_follow on (refused, with the reason, unless the USV can follow now) or off."""
@@ -341,13 +401,23 @@ class FeederController:
         clear_stall: bool,
     ) -> CommandResult:
         cfg, t = self._cfg, m.t_s
-        stall = self._feeder.stall.latched and not clear_stall
-        length = self._feeder.length
-        why = release_refusal(length_m, speed_m_s, m, self._mode, self._release, length, stall, cfg)
+        latched = "" if clear_stall else "; ".join(f.message for f in self._faults.faults)
+        why = release_refusal(
+            length_m,
+            speed_m_s,
+            m,
+            self._mode,
+            self._release,
+            self._feeder.length,
+            self._feeder.stall.latched and not clear_stall,
+            latched,
+            cfg,
+        )
         if why or m.ticks is None:
             return CommandResult(cmd, False, why, t)
-        if clear_stall:
+        if clear_stall:  # a mode selection: it re-arms
             self._feeder.stall.clear()
+            self._faults.rearm()
         speed = min(float(speed_m_s), cfg.release.max_speed_m_s)
         operator_max = self._targets.max_line_speed_m_s
         if operator_max is not None:
@@ -371,6 +441,7 @@ class FeederController:
             and spec(mode).auto_release
             and m.feeder_ok
             and not self._feeder.stall.latched
+            and self._feeder.length.certain
             and m.ticks is not None
         ):
             return ReleaseWatch(stretched_long, "", mode, ref)
@@ -405,13 +476,18 @@ class FeederController:
         on_grace = grace is not None and grace.active
         failsafe = (
             not usable
+            or bool(self._faults)  # a latched hardware fault: held at once, until re-armed
             or (s.gap is Need.REQUIRED and gap is None and not on_grace)
             or (s.vehicle is Need.REQUIRED and m.rov_command_m_s is None)
         )
+        lo, hi = lim.min_length_m, lim.max_length_m
+        travel = self._feeder.length.travel_bounds_m(cfg)  # the length unproven: a short leash
+        if travel is not None:
+            lo, hi = max(lo, travel[0]), min(hi, travel[1])
         limits = length_limit_verdict(
             m.length_m,
-            lim.min_length_m,
-            lim.max_length_m,
+            lo,
+            hi,
             lim.max_line_accel_m_s2,
             cfg.gains.approach_kp_1_s,
             self._feeder.length.metres_per_tick,
@@ -461,6 +537,8 @@ class FeederController:
             self._drive.drag.verdict,
             self._feeder.stall.latched,
             self._targets.gap_override_m is not None,
+            self._faults.faults,
+            self._feeder.length.doubt,
         )
         alarms = self._alarms.stamp(active_alarms(facts, self._cfg), m.t_s)
         run = self._release.run
@@ -475,6 +553,8 @@ class FeederController:
             ),
             gap_override_m=self._targets.gap_override_m,
             max_line_speed_m_s=self._targets.max_line_speed_m_s,
+            length_certain=self._feeder.length.certain,
+            rearm_required=bool(self._faults),
         )
         status = controller_status(m, tg, state, command, alarms, usv)
         tether = tether_status(m, tg, self._mode, command, alarms)

@@ -1,8 +1,10 @@
 """CRC-valid but absurd feeder feedback is a fault (issue 10, item 7; docs/control.md,
 "Implausible feedback"): line speed beyond the motor's, current beyond the board's trip,
 supply below its undervoltage threshold, encoder jumps no motor can make. Each holds the
-feeder with a critical alarm, is not used for length or speed, and stays latched until the
-next plausible sample. Exact: hand-built samples into the pure tick, in length mode."""
+feeder with a critical alarm and is not used for length or speed; since issue 20 it is a
+hardware fault latched in hold until a person re-selects a mode, and a count that stays
+jumped leaves the length kept but unproven. Exact: hand-built samples into the pure tick, in
+length mode."""
 
 from __future__ import annotations
 
@@ -80,7 +82,8 @@ def implausible(out: TickOutput) -> str:
 def assert_held(out: TickOutput) -> None:
     assert out.feeder_command == HOLD
     assert out.status.failsafe and not out.tether_status.healthy
-    assert out.status.mode == Mode.LENGTH  # the mode is kept, the output held
+    # issue 20: latched in hold until a person re-selects a mode
+    assert out.status.mode == Mode.HOLD and out.status.rearm_required
 
 
 @pytest.mark.parametrize(
@@ -121,21 +124,30 @@ def test_a_one_sample_spike_is_latched_until_a_plausible_sample_then_counted_exa
     assert_held(line.step(-(10**9) + 3))  # back from the spike: a jump of -1e9 from it
     assert line.c.length_m == length
     o = line.step(60)  # plausible, and 63 ticks in 3 periods from the last counted one
-    assert IMPLAUSIBLE not in codes(o) and not o.status.failsafe
-    assert not o.feeder_command.brake and o.feeder_command.pwm > 0.0  # length mode resumes
-    assert o.status.mode == Mode.LENGTH
+    assert o.status.length_certain
     assert line.c.length_m == pytest.approx(length + 63 * MPT, abs=1e-12)  # nothing lost
+    # issue 20: held, latched, until a person re-selects a mode; then length mode resumes
+    assert o.feeder_command == HOLD and o.status.mode == Mode.HOLD and o.status.rearm_required
+    o = line.feed(fb(line.k, line.ticks), SetMode(Mode.LENGTH, target_length_m=12.0))
+    assert o.results[0].accepted and IMPLAUSIBLE not in codes(o)
+    o = line.step(65)
+    assert not o.feeder_command.brake and o.feeder_command.pwm > 0.0
 
 
-def test_a_count_that_stays_jumped_re_bases_keeping_the_length() -> None:
+def test_a_count_that_stays_jumped_keeps_the_length_and_doubts_it() -> None:
+    """Issue 20: a jump beyond the allowance is no longer re-based silently: the length from
+    before the jump is kept, counted on from the jumped count, and latched uncertain."""
     line = Line()
     length = line.c.length_m
-    assert_held(line.step(-40_000))  # a board reset, say: the count restarted far below
+    assert_held(line.step(-40_000))  # a count restarted far below, with no sign of a reboot
     o = line.step(5)  # plausible from the jumped count: the counter re-bases there
-    assert IMPLAUSIBLE not in codes(o)
     assert line.c.length_m == length  # the length from before the jump is kept
+    assert not o.status.length_certain
+    [doubt] = [a for a in o.status.alarms if a.code == "length_uncertain"]
+    assert "jumped by -39995 ticks" in doubt.message and f"{length:.2f} m kept" in doubt.message
     line.step(100)
     assert line.c.length_m == pytest.approx(length + 100 * MPT, abs=1e-12)
+    assert not line.step(65).status.length_certain  # latched: plausible samples do not clear it
 
 
 def test_a_repeated_implausible_sample_stays_latched() -> None:
@@ -201,17 +213,18 @@ def test_values_at_the_limits_are_plausible() -> None:
     assert math.isclose(o.status.line_speed_m_s, 1.8)
 
 
-def test_a_release_keeps_its_remaining_length_across_a_re_base() -> None:
+def test_a_jump_during_a_release_ends_it_in_hold_and_doubts_the_length() -> None:
+    """Issue 20: a release steers on the length; a count no motor could reach ends it in a
+    latched hold (before, the release went on from a re-based count), the length kept."""
     line = Line()
     o = line.feed(fb(line.k, line.ticks), Release(length_m=0.5))
     assert o.results[0].accepted and o.status.mode == Mode.RELEASE
     o = line.step(65)
-    before = o.status.release_remaining_m
-    assert before is not None and 0.4 < before < 0.5
+    length = line.c.length_m
     o = line.step(-40_000)  # the count jumps and stays there
-    assert o.feeder_command == HOLD and o.status.mode == Mode.RELEASE
-    assert o.status.release_remaining_m == before
-    o = line.step(5)  # re-based here
-    assert IMPLAUSIBLE not in codes(o) and o.status.release_remaining_m == pytest.approx(before)
-    o = line.step(100)
-    assert o.status.release_remaining_m == pytest.approx(before - 100 * MPT, abs=1e-12)
+    assert_held(o)
+    assert o.status.previous_mode == Mode.LENGTH and o.status.release_remaining_m is None
+    o = line.step(5)  # re-based here: the length is kept, and doubted
+    assert line.c.length_m == length and not o.status.length_certain
+    o = line.feed(fb(line.k, line.ticks), SetMode(Mode.RELEASE))
+    assert not o.results[0].accepted and "not proven" in o.results[0].reason

@@ -308,7 +308,9 @@ def test_flex_stale_does_not_hold_length_mode() -> None:
     assert AlarmCode.FLEX_STALE not in codes(o)
 
 
-def test_feeder_stale_holds_and_recovers() -> None:
+def test_feeder_stale_holds_and_latches_until_a_mode_is_re_selected() -> None:
+    """Issue 20: feedback lost while powered is a hardware fault; the feeder does not resume
+    by itself when it returns, only after a person re-selects a mode."""
     c, _ = start_in_gap()
     stale = fb(0.0, 0)
     o = None
@@ -318,9 +320,16 @@ def test_feeder_stale_holds_and_recovers() -> None:
         if t > 0.3 + 1e-9:
             assert o.feeder_command == HOLD
             assert AlarmCode.FEEDER_STALE in codes(o) and o.status.failsafe
+            assert o.status.mode == Mode.HOLD and o.status.rearm_required
     assert o is not None and o.status.ages.feeder_s == pytest.approx(0.44)
     t = 12 * DT
     o = c.tick(TickInputs(t, fb(t, 12), FlexSample(t, 12, 2000), veh(t, 12)))
+    assert o.feeder_command == HOLD and o.status.mode == Mode.HOLD
+    [latched] = [a for a in o.status.alarms if a.code == AlarmCode.FEEDER_STALE]
+    assert latched.severity == Severity.CRITICAL and "re-select a mode" in latched.message
+    t = 13 * DT
+    o = c.tick(TickInputs(t, fb(t, 13), FlexSample(t, 13, 2000), veh(t, 13), (SetMode(Mode.GAP),)))
+    assert o.results[0].accepted and not o.status.rearm_required
     assert AlarmCode.FEEDER_STALE not in codes(o) and not o.feeder_command.brake
 
 
@@ -368,7 +377,9 @@ def test_rov_speed_mode_holds_without_vehicle() -> None:
     ]
 
 
-def test_board_fault_bits_hold_and_clear() -> None:
+def test_board_fault_bits_hold_and_latch_until_a_mode_is_re_selected() -> None:
+    """Issue 20: the board's host-side hold re-arms its own latches (over-current, e-stop), so
+    the bits clear; the core must not resume by itself, only after a person re-arms."""
     c, _ = start_in_gap()
     o = c.tick(
         TickInputs(
@@ -377,6 +388,14 @@ def test_board_fault_bits_hold_and_clear() -> None:
     )
     assert o.feeder_command == HOLD and AlarmCode.FEEDER_FAULT in codes(o)
     o = c.tick(TickInputs(2 * DT, fb(2 * DT, 2), FlexSample(2 * DT, 2, 2000), veh(2 * DT, 2)))
+    assert o.feeder_command == HOLD and o.status.mode == Mode.HOLD and o.status.rearm_required
+    [latched] = [a for a in o.status.alarms if a.code == AlarmCode.FEEDER_FAULT]
+    assert "OVERCURRENT" in latched.message and "re-select a mode" in latched.message
+    again = (SetMode(Mode.GAP),)
+    o = c.tick(
+        TickInputs(3 * DT, fb(3 * DT, 3), FlexSample(3 * DT, 3, 2000), veh(3 * DT, 3), again)
+    )
+    assert o.results[0].accepted
     assert AlarmCode.FEEDER_FAULT not in codes(o) and not o.feeder_command.brake
 
 

@@ -630,6 +630,8 @@ def test_config_round_trip_and_validation_messages() -> None:
         "stall",
         "tension",
         "usv",
+        "motion",  # issue 20
+        "length",
     }
     assert ControllerConfig.from_dict({}) == ControllerConfig()
     with pytest.raises(ValueError, match=r"usv\.outer_m \(3\.0\) must be > usv\.inner_m"):
