@@ -254,6 +254,11 @@ class EncoderStallDetector:
             self.latched_t_s = t_s
         return self.latched
 
+    @property
+    def timing(self) -> bool:
+        """Driven without a tick right now (a latch may follow): the wheel does not turn."""
+        return self._since_t_s is not None
+
     def clear(self) -> None:
         self.latched = False
         self.latched_t_s = None

@@ -279,7 +279,8 @@ class FeederController:
         # judged while the board drives the motor the way the speed loop's target goes
         target = drive.line_speed_m_s
         driven = drive.motor_powered and not drive.drag.yielding and m.feeder_ok
-        driven = driven and m.pwm_applied * target > 0.0
+        # a wheel that does not turn at all under a driven motor is the stall detector's
+        driven = driven and m.pwm_applied * target > 0.0 and not self._feeder.stall.timing
         motion = self._motion.update(t, target, m.line_speed_m_s, driven, cfg.motion)
         powered = spec(self._mode).powered
         faults = hardware_faults(

@@ -21,9 +21,10 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from controller.signals import FeederCommand, FeederFault, FeederFeedback
+from controller.signals import FeederCommand, FeederFault, FeederFeedback, ResetCause
 from hardware import framing
 from hardware.framing import (
+    BootFrame,
     CommandFrame,
     ConfigAckFrame,
     ConfigFrame,
@@ -321,6 +322,14 @@ class SerialFeederBoard(SerialFrameLink):
         self._config_sent_s = -math.inf
         self.configs_sent = 0
         self.feedback_unconfigured = 0  # TCFB frames withheld before a matching TCCFA
+        # the board's life (issue 20): its boot counter and reset cause (TCBOOT, TCPONG of
+        # firmware 1.1), and its own clock since boot (TCFB board_ms, uint32 ms, unwrapped);
+        # passed on in every sample for the core to judge a restart
+        self.boot_count: int | None = None
+        self.reset_cause = 0
+        self.restarts_seen = 0
+        self._board_ms_last: int | None = None
+        self._board_ms_epochs = 0
 
     def read(self) -> FeederFeedback | None:
         with self._lock:
@@ -355,6 +364,35 @@ class SerialFeederBoard(SerialFrameLink):
         self.config_fault = None
         self._state = LinkState.CONNECTING
         self._detail = f"open {self.port}; waiting for the board's TCCFA (config ack)"
+
+    def _board_restarted(self, why: str) -> None:
+        """The board rebooted without the port closing (a brown-out, its watchdog, an
+        external reset): its configuration is the firmware's default again, so it is
+        configured afresh before its feedback is published (call under the lock)."""
+        self.restarts_seen += 1
+        self._board_ms_last = None
+        self._board_ms_epochs = 0
+        if self.config_fault is not None:
+            return
+        self.configured = False
+        self._config_seqs.clear()
+        self._config_sent_s = -math.inf  # _poll sends a TCCFG now
+        self._state = LinkState.CONNECTING
+        self._detail = f"open {self.port}; {why}: configuring it again"
+
+    def _clock_went_back(self, board_ms: int) -> bool:
+        """The board's clock is earlier than in its last frame by less than half its range (a
+        reboot: further back is the uint32 wrapping after 49.7 days)."""
+        last = self._board_ms_last
+        return last is not None and 0 < last - board_ms <= (framing.UINT32_MAX + 1) // 2
+
+    def _uptime_s(self, board_ms: int) -> float:
+        """The board's clock since its boot (uint32 ms unwrapped; call under the lock)."""
+        last = self._board_ms_last
+        if last is not None and board_ms < last:
+            self._board_ms_epochs += 1  # wrapped (a reboot never gets here)
+        self._board_ms_last = board_ms
+        return (self._board_ms_epochs * (framing.UINT32_MAX + 1) + board_ms) / 1000.0
 
     def _poll(self, ser: Any, now: float) -> None:
         if self.configured or self.config_fault is not None:
@@ -405,13 +443,32 @@ class SerialFeederBoard(SerialFrameLink):
                 if not self.configured:
                     self.feedback_unconfigured += 1
                     return
+                if self._clock_went_back(frame.board_ms):  # a reboot whose TCBOOT was lost
+                    self._board_restarted("the board's clock went back: it restarted")
+                    self.feedback_unconfigured += 1
+                    return
                 seq = self._unwrap_seq(frame.seq)
                 if seq is not None:
-                    self._latest = feedback_from_frame(frame, now, seq)
+                    uptime = self._uptime_s(frame.board_ms)
+                    self._latest = feedback_from_frame(
+                        frame, now, seq, uptime, self.boot_count, self.reset_cause
+                    )
         elif isinstance(frame, ConfigAckFrame):
             self._on_config_ack(frame)
+        elif isinstance(frame, BootFrame):
+            self.firmware = frame.firmware
+            with self._lock:
+                known = self.boot_count
+                self.boot_count, self.reset_cause = frame.boot_count, frame.reset_cause
+                if known is not None or self._latest is not None:
+                    self._board_restarted(f"the board restarted (boot {frame.boot_count})")
         elif isinstance(frame, PongFrame):
             self.firmware = frame.firmware
+            if frame.boot_count is not None:
+                with self._lock:
+                    self.boot_count = frame.boot_count
+                    if frame.reset_cause is not None:
+                        self.reset_cause = frame.reset_cause
             if self.configured:
                 with self._lock:
                     self._detail = (
@@ -431,7 +488,14 @@ class SerialFeederBoard(SerialFrameLink):
             super()._on_frame(frame, now)
 
 
-def feedback_from_frame(frame: FeedbackFrame, t_s: float, seq: int) -> FeederFeedback:
+def feedback_from_frame(
+    frame: FeedbackFrame,
+    t_s: float,
+    seq: int,
+    uptime_s: float | None = None,
+    boot: int | None = None,
+    reset_cause: int = 0,
+) -> FeederFeedback:
     """Fixed-point wire units -> SI (the codec has already range-checked every field)."""
     return FeederFeedback(
         t_s=t_s,
@@ -443,4 +507,7 @@ def feedback_from_frame(frame: FeedbackFrame, t_s: float, seq: int) -> FeederFee
         supply_voltage_v=frame.supply_mv / 1000.0,
         faults=FeederFault(frame.faults),
         brake_engaged=bool(frame.brake),
+        board_uptime_s=uptime_s,
+        board_boot=boot,
+        board_reset_cause=ResetCause(reset_cause & 15),
     )

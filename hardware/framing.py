@@ -102,9 +102,24 @@ class PingFrame:
 
 @dataclass(frozen=True, slots=True)
 class PongFrame:
-    """Board -> host: ping answer with the firmware identity (TCPONG)."""
+    """Board -> host: ping answer with the firmware identity (TCPONG); firmware 1.1 and later
+    also say their boot counter and reset cause (None: a board that does not)."""
 
     seq: int
+    firmware: str
+    boot_count: int | None = None
+    reset_cause: int | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class BootFrame:
+    """Board -> host, once when the board starts (TCBOOT, firmware 1.1 and later): its boot
+    counter (kept in EEPROM, one more at every boot, wrapping), why it started (the AVR's
+    MCUSR bits, ``controller.signals.ResetCause``) and its firmware identity."""
+
+    seq: int
+    boot_count: int
+    reset_cause: int
     firmware: str
 
 
@@ -136,6 +151,7 @@ Frame = (
     | ConfigAckFrame
     | PingFrame
     | PongFrame
+    | BootFrame
     | NakFrame
     | FlexFrame
 )
@@ -186,7 +202,10 @@ _SPECS: dict[bytes, tuple[type, list[tuple[str, int, int]]]] = {
         ],
     ),
     b"PING": (PingFrame, [("seq", *_U16)]),
-    b"PONG": (PongFrame, [("seq", *_U16)]),  # + firmware text field, handled below
+    # PONG and BOOT end with the firmware text field, handled below; PONG's boot fields are
+    # optional (firmware 1.0 sends only seq and the text)
+    b"PONG": (PongFrame, [("seq", *_U16), ("boot_count", *_U16), ("reset_cause", 0, 15)]),
+    b"BOOT": (BootFrame, [("seq", *_U16), ("boot_count", *_U16), ("reset_cause", 0, 15)]),
     b"NAK": (NakFrame, [("seq", *_U16), ("code", 0, 255)]),
     b"FX": (FlexFrame, [("seq", *_U16), ("counts", 0, 2**24 - 1), ("adc_max", 255, 2**24 - 1)]),
 }
@@ -202,15 +221,19 @@ def encode(frame: Frame) -> bytes:
     tag = _TAG_OF[type(frame)]
     _, spec = _SPECS[tag]
     parts = [b"TC" + tag, str(PROTOCOL_VERSION).encode()]
+    if isinstance(frame, PongFrame) and frame.boot_count is None:
+        spec = spec[:1]  # the firmware 1.0 form
     for name, lo, hi in spec:
         value = getattr(frame, name)
         if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
             raise EncodeError(f"{tag.decode()}.{name}={value!r} outside [{lo}, {hi}]")
         parts.append(str(value).encode())
-    if isinstance(frame, PongFrame):
+    if isinstance(frame, PongFrame | BootFrame):
         fw = frame.firmware.encode("ascii", "replace")
         if not _FIRMWARE_RE.match(fw):
-            raise EncodeError(f"PONG.firmware={frame.firmware!r} must match [A-Za-z0-9_.-]{{1,24}}")
+            raise EncodeError(
+                f"{tag.decode()}.firmware={frame.firmware!r} must match [A-Za-z0-9_.-]{{1,24}}"
+            )
         parts.append(fw)
     body = b",".join(parts)
     return b"$" + body + b"*" + b"%04X" % crc16_ccitt(body) + b"\r\n"
@@ -279,8 +302,10 @@ def decode_line(line: bytes) -> Frame:
     if tag not in _SPECS:
         raise FrameError("unknown_type")
     cls, spec = _SPECS[tag]
-    extra = 1 if cls is PongFrame else 0
-    if len(fields) != 2 + len(spec) + extra:
+    text_last = cls is PongFrame or cls is BootFrame
+    if cls is PongFrame and len(fields) == 2 + 1 + 1:
+        spec = spec[:1]  # the firmware 1.0 form: no boot fields
+    if len(fields) != 2 + len(spec) + (1 if text_last else 0):
         raise FrameError("field_count")
     version = _parse_int(fields[1])
     if version != PROTOCOL_VERSION:
@@ -291,7 +316,7 @@ def decode_line(line: bytes) -> Frame:
         if not lo <= value <= hi:
             raise FrameError("range")
         values[name] = value
-    if cls is PongFrame:
+    if text_last:
         fw = fields[-1]
         if not _FIRMWARE_RE.match(fw):
             raise FrameError("bad_text")

@@ -89,12 +89,16 @@ def default_runtime_factory(settings: Settings) -> RuntimeAPI:
             )
             log.warning("%s", runtime.setup_required)
             return runtime
+        data_dir = settings.data_dir  # the deployed length survives restarts there (issue 20)
         if process:
             return factory.spawn_hardware_runtime(
-                settings.rig_config, spin_s=spin_s, rt_priority=rt_priority
+                settings.rig_config, spin_s=spin_s, rt_priority=rt_priority, data_dir=data_dir
             )
         return factory.build_hardware_runtime(
-            settings.rig_config, clock=RealTimeClock(spin_s=spin_s), rt_priority=rt_priority
+            settings.rig_config,
+            clock=RealTimeClock(spin_s=spin_s),
+            rt_priority=rt_priority,
+            data_dir=data_dir,
         )
     scenario = factory.demo_scenario(with_usv=settings.sim_usv)
     table = cached_gap_table(scenario.vsystem, settings.data_dir / "cache")

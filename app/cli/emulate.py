@@ -15,6 +15,7 @@ on its own link. Runs until Ctrl-C (or ``--duration``).
 from __future__ import annotations
 
 import argparse
+import math
 import signal
 import sys
 import threading
@@ -46,6 +47,15 @@ def add_parser(subparsers: Any) -> None:
     parser.add_argument("--truth-csv", type=Path, help="log the plant's true gap (rig only)")
     parser.add_argument("--vehicle-rate-hz", type=float, default=25.0, help="MAVLink stream rate")
     parser.add_argument("--usv-system-id", type=int, default=2, help="the fake boat's system id")
+    parser.add_argument(
+        "--fault",
+        action="append",
+        default=[],
+        metavar="FAULT",
+        help="feeder board fault (issue 20, repeatable): reverse-encoder, motor-backwards, "
+        "reset:S (at S s the board is off 8 s, then boots with its count at 0), "
+        "jump:S (at S s the count jumps by 1e9 ticks and stays)",
+    )
 
 
 def _check(args: argparse.Namespace) -> None:
@@ -78,12 +88,53 @@ def _check(args: argparse.Namespace) -> None:
         raise UsageError(f"--usv-system-id: must be in 1..254, got {args.usv_system_id}")
     if args.duration is not None and not args.duration > 0:
         raise UsageError(f"--duration: must be > 0, got {args.duration}")
+    if args.fault and args.device not in ("feeder", "rig"):
+        raise UsageError("--fault: only for the feeder board (emulate feeder or rig)")
+    for fault in args.fault:
+        _fault(fault)
     if args.trajectory is not None:
         from controller.trajectories import TRAJECTORIES
 
         if args.trajectory not in TRAJECTORIES:
             names = ", ".join(sorted(TRAJECTORIES))
             raise UsageError(f"--trajectory: unknown {args.trajectory!r} (known: {names})")
+
+
+FAULT_HELP = "reverse-encoder, motor-backwards, reset:SECONDS or jump:SECONDS"
+
+
+def _fault(text: str) -> tuple[str, float]:
+    """``--fault`` parsed: (kind, at seconds) or a UsageError naming it."""
+    kind, _, at = text.partition(":")
+    if kind in ("reverse-encoder", "motor-backwards") and not at:
+        return kind, 0.0
+    if kind in ("reset", "jump") and at:
+        try:
+            seconds = float(at)
+        except ValueError:
+            seconds = math.nan
+        if math.isfinite(seconds) and 0.0 <= seconds <= 86400.0:
+            return kind, seconds
+    raise UsageError(f"--fault: {text!r} is not one of {FAULT_HELP} (0..86400 s)")
+
+
+def _arm_faults(board: Any, faults: list[str], stop: threading.Event) -> None:
+    """Apply the ``--fault`` options to the emulated board (timed ones on timer threads)."""
+    for text in faults:
+        kind, at = _fault(text)
+        if kind == "reverse-encoder":
+            board.reverse_encoder = True
+        elif kind == "motor-backwards":
+            board.motor_backwards = True
+        else:
+            act = (
+                (lambda: board.reboot(offline_s=8.0))
+                if kind == "reset"
+                else (lambda: board.inject_absurd("encoder_jump"))
+            )
+            timer = threading.Timer(at, lambda act=act: None if stop.is_set() else act())
+            timer.daemon = True
+            timer.start()
 
 
 def _schedule(name: str | None) -> Any:
@@ -152,6 +203,8 @@ def run(args: argparse.Namespace) -> int:
 
         signal.signal(signal.SIGUSR1, start_trajectory)
     emus.start()
+    if emus.board is not None:
+        _arm_faults(emus.board, args.fault, stop)
     try:
         if emus.pty is not None:
             print(f"feeder board on {emus.pty.path}", flush=True)

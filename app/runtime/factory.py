@@ -22,11 +22,14 @@ from typing import Any
 import numpy as np
 
 from app.runtime.clock import Clock, LockstepClock, RealTimeClock
+from app.runtime.length_store import FILE_NAME as LENGTH_FILE
+from app.runtime.length_store import LengthStore
 from app.runtime.process import ProcessRuntime
 from app.runtime.runtime import Runtime, SimParts
 from app.runtime.sim import ShiftedRig, SimControls
 from controller.commands import CommandResult, Mode, OperatorCommand, Stop
 from controller.config import ControllerConfig
+from controller.length import CarriedLength
 from controller.params import VSystemParams
 from controller.sensing import FlexChain, FlexChainConfig
 from controller.step import FeederController
@@ -213,9 +216,12 @@ def flex_chain_config_for(rig: HardwareConfig) -> FlexChainConfig:
     return chain
 
 
-def hardware_controller_for(rig: HardwareConfig) -> FeederController:
+def hardware_controller_for(
+    rig: HardwareConfig, carried: CarriedLength | None = None
+) -> FeederController:
     """The pure core matched to a hardware rig: feeder R and N, loop rate, initial length,
-    length and speed limits, and the flex calibration of the rig file."""
+    length and speed limits, and the flex calibration of the rig file; ``carried``: the length
+    the last run left (:class:`~app.runtime.length_store.LengthStore`), doubted."""
     from hardware.hw_rig import feeder_params
 
     base = ControllerConfig()
@@ -237,18 +243,25 @@ def hardware_controller_for(rig: HardwareConfig) -> FeederController:
         gap_table_for(VSystemParams()),
         FlexChain(flex_chain_config_for(rig)),
         Mode(rig.controller.initial_mode),
+        carried=carried,
     )
 
 
 def build_hardware_parts(
-    rig_config: HardwareConfig | str | Path, clock: Callable[[], float] = time.monotonic
+    rig_config: HardwareConfig | str | Path,
+    clock: Callable[[], float] = time.monotonic,
+    lengths: LengthStore | None = None,
 ) -> tuple[Rig, FeederController, float]:
-    """(rig, controller, loop_hz) of a hardware rig file, for :class:`Runtime`."""
+    """(rig, controller, loop_hz) of a hardware rig file, for :class:`Runtime`; with
+    ``lengths`` the core starts from the length the last run saved there, doubted."""
     from hardware.config import load_config
     from hardware.hw_rig import build_hardware_rig
 
     cfg = rig_config if isinstance(rig_config, HardwareConfig) else load_config(rig_config)
-    return build_hardware_rig(cfg, clock), hardware_controller_for(cfg), cfg.controller.loop_hz
+    ctl = cfg.controller
+    carried = None if lengths is None else lengths.carried(ctl.initial_length_m, ctl.max_length_m)
+    controller = hardware_controller_for(cfg, carried)
+    return build_hardware_rig(cfg, clock), controller, ctl.loop_hz
 
 
 def build_hardware_runtime(
@@ -257,15 +270,23 @@ def build_hardware_runtime(
     loop_hz: float | None = None,
     clock: Clock | None = None,
     rt_priority: int = 0,
+    data_dir: str | Path | None = None,
 ) -> Runtime:
     """A Runtime over the real drivers described by a rig TOML file (serial feeder board,
     ArduSub over MAVLink, flex sensor via the ROV or its own serial port), on the real-time
     clock. pyserial and pymavlink are imported only when the rig opens. ``rt_priority`` > 0:
-    the loop thread under SCHED_FIFO (see :class:`Runtime`)."""
-    rig, controller, config_hz = build_hardware_parts(rig_config)
+    the loop thread under SCHED_FIFO (see :class:`Runtime`). ``data_dir``: the deployed length
+    is kept there across restarts (:class:`~app.runtime.length_store.LengthStore`)."""
+    lengths = None if data_dir is None else LengthStore(Path(data_dir) / LENGTH_FILE)
+    rig, controller, config_hz = build_hardware_parts(rig_config, lengths=lengths)
     hz = loop_hz if loop_hz is not None else config_hz
     clock = clock if clock is not None else RealTimeClock()
-    return Runtime(rig, controller, hz, clock, rt_priority=rt_priority)
+    runtime = Runtime(rig, controller, hz, clock, rt_priority=rt_priority)
+    if lengths is not None:
+        lengths.start()
+        runtime.add_observer(lengths.observe)
+        runtime.add_closer(lengths.close)
+    return runtime
 
 
 @dataclasses.dataclass(frozen=True)
@@ -276,6 +297,7 @@ class HardwareRecipe:
     loop_hz: float | None = None
     spin_s: float = 0.0
     rt_priority: int = 0
+    data_dir: str | None = None
 
     def __call__(self) -> Runtime:
         return build_hardware_runtime(
@@ -283,6 +305,7 @@ class HardwareRecipe:
             loop_hz=self.loop_hz,
             clock=RealTimeClock(spin_s=self.spin_s),
             rt_priority=self.rt_priority,
+            data_dir=self.data_dir,
         )
 
 
@@ -292,12 +315,18 @@ def spawn_hardware_runtime(
     loop_hz: float | None = None,
     spin_s: float = 0.0,
     rt_priority: int = 0,
+    data_dir: str | Path | None = None,
 ) -> ProcessRuntime:
     """A hardware rig's runtime in a process of its own: the drivers are opened there (the
     serial port and the MAVLink socket belong to that process)."""
-    return ProcessRuntime(
-        HardwareRecipe(str(rig_config), loop_hz=loop_hz, spin_s=spin_s, rt_priority=rt_priority)
+    recipe = HardwareRecipe(
+        str(rig_config),
+        loop_hz=loop_hz,
+        spin_s=spin_s,
+        rt_priority=rt_priority,
+        data_dir=None if data_dir is None else str(data_dir),
     )
+    return ProcessRuntime(recipe)
 
 
 class UnconfiguredRuntime(Runtime):

@@ -163,6 +163,7 @@ class Runtime:
         self._restart_slot: Latest[tuple[Any, asyncio.Future[None]]] = Latest()
         self._pub = Publisher()
         self._observers = self._pub.observers  # the same list (benchmarks remove from it)
+        self._closers: list[Callable[[RuntimeSnapshot | None], None]] = []
         self._schedule: DeadlineSchedule | None = None
         self._task: asyncio.Task[None] | None = None  # lock-step background loop
         self._thread: threading.Thread | None = None  # real-time loop thread
@@ -307,6 +308,11 @@ class Runtime:
         if has and item is not None:
             resolve(item[1], CommandResult(_CONFIG_MARKER, False, "runtime stopped"))
         self._pub.close()
+        for closer in self._closers:
+            try:
+                closer(self._latest)
+            except Exception:
+                log.exception("a stop hook failed")
 
     def _on_task_done(self, task: asyncio.Task[None]) -> None:
         if task.cancelled():
@@ -561,6 +567,11 @@ class Runtime:
         """A conflated stream; its first ``next()`` returns the current snapshot at once. It is
         read on the event loop it is created on (or first awaited on)."""
         return self._pub.subscribe()
+
+    def add_closer(self, closer: Callable[[RuntimeSnapshot | None], None]) -> None:
+        """Call ``closer(latest snapshot)`` once, at the end of :meth:`stop` (the feeder held,
+        the drivers closed): what must be saved at every stop."""
+        self._closers.append(closer)
 
     def add_observer(self, observer: Observer) -> None:
         """Call ``observer(snapshot)`` synchronously after every tick (recorders, evaluation).

@@ -7,10 +7,13 @@ the simulated plant's feeder (:class:`PlantFeederBackend`, the world thread step
 a small motor + encoder model of its own (:class:`SimpleFeederMotor`).
 
 Test hooks reproduce the faults of issue 5: silence, garbage / corrupted frames, encoder stall,
-fault bits, and the port vanishing (:meth:`PtyPort.vanish` / ``reappear``); and those of issue 10:
+fault bits, and the port vanishing (:meth:`PtyPort.vanish` / ``reappear``); those of issue 10:
 a configuration ack that differs from the request (``config_ack_override``) or never comes
 (``answer_config``), and CRC-valid but absurd feedback (:meth:`~FeederBoardEmulator.inject_absurd`,
-``feedback_override``, also outside the protocol's ranges).
+``feedback_override``, also outside the protocol's ranges); and those of issue 20: a board
+reset after an outage with its count back at 0 (:meth:`~FeederBoardEmulator.reboot`), a
+reversed encoder (``reverse_encoder``), a motor wired backwards (``motor_backwards``), an
+encoder jump (``inject_absurd("encoder_jump")``).
 """
 
 from __future__ import annotations
@@ -36,6 +39,7 @@ from controller.signals import FeederCommand, FeederFault, FeederFeedback
 from hardware import framing
 from hardware.emulators.worker import Worker
 from hardware.framing import (
+    BootFrame,
     CommandFrame,
     ConfigAckFrame,
     ConfigFrame,
@@ -45,7 +49,7 @@ from hardware.framing import (
     PongFrame,
 )
 
-FIRMWARE_ID = "tc-emu-1.0"
+FIRMWARE_ID = "tc-emu-1.1"
 
 
 class FeederBackend(Protocol):
@@ -244,6 +248,19 @@ class FeederBoardEmulator:
         self.config_ack_override: dict[str, int] = {}
         self.answer_config = True
         self.nak_config = False  # refuse every TCCFG with TCNAK code 2 (bad value)
+        # the board's life and its wiring (issue 20): a boot counter (in the firmware's
+        # EEPROM) and the reset cause, said in TCBOOT at every boot and in TCPONG; board_ms
+        # counts from the boot. :meth:`reboot` restarts the board (count at 0, defaults, the
+        # watchdog tripped); ``reverse_encoder`` counts the wrong way, ``motor_backwards``
+        # drives the motor the wrong way (both wirings a real board can have)
+        self.boot_count = 7
+        self.reset_cause = 1  # ResetCause.POWER_ON
+        self.reverse_encoder = False
+        self.motor_backwards = False
+        self._booted_t = clock()
+        self._count_at_boot = 0
+        self._boot_pending = True  # TCBOOT goes out at the first chance after a boot
+        self.reboots = 0
         # implausible but CRC-valid feedback (issue 10 item 7): wire fields replaced as they
         # are sent (``feedback_override = {"motor_current_ma": 100_000}``; a value outside the
         # protocol's range is sent anyway, with a valid CRC) and an encoder offset added to
@@ -305,6 +322,33 @@ class FeederBoardEmulator:
         else:
             raise ValueError(f"kind={kind!r}: one of {', '.join(self.ABSURD_KINDS)}")
 
+    def reboot(self, reset_cause: int = 4, *, offline_s: float = 0.0) -> None:
+        """The board restarts (reset cause, default 4 brown-out): after ``offline_s`` seconds
+        without a word it boots like the real firmware: the count at 0, the configuration at
+        the firmware's defaults, the watchdog tripped (held until a command), the boot
+        counter one on, TCBOOT sent; the motor meanwhile stopped."""
+        self.silent = self.deaf = True
+        self.backend.set_command(FeederCommand.hold())
+        with self._lock:
+            self._applied = FeederCommand.hold()
+            self._watchdog_active = True
+            self._last_cmd_t = None
+        if offline_s > 0.0:
+            self._stop.wait(offline_s)
+        fb = self.backend.feedback()
+        with self._lock:
+            self._count_at_boot = fb.encoder_ticks
+            self.encoder_offset_ticks = 0
+            self._booted_t = self.clock()
+            self.boot_count = (self.boot_count + 1) % framing.SEQ_MODULO
+            self.reset_cause = reset_cause
+            self.rate_hz, self.watchdog_ms = 50, framing.DEFAULT_WATCHDOG_MS
+            self.ticks_per_rev = 2048
+            self._seq = 0
+            self._boot_pending = True
+            self.reboots += 1
+        self.silent = self.deaf = False
+
     def clear_absurd(self) -> None:
         """Back to honest feedback (an encoder jump stays in the count, as on a real board)."""
         self.feedback_override = {}
@@ -357,11 +401,8 @@ class FeederBoardEmulator:
 
     def _handle(self, frame: framing.Frame, fd: int) -> None:
         if isinstance(frame, CommandFrame):
-            cmd = FeederCommand(
-                pwm=frame.pwm_permille / framing.PWM_FULL_SCALE,
-                enable=bool(frame.enable),
-                brake=bool(frame.brake),
-            )
+            pwm = frame.pwm_permille / framing.PWM_FULL_SCALE
+            cmd = FeederCommand(pwm=pwm, enable=bool(frame.enable), brake=bool(frame.brake))
             with self._lock:
                 self._last_cmd_t = self.clock()
                 self._watchdog_active = False
@@ -370,7 +411,9 @@ class FeederBoardEmulator:
                 self.command_log.append((self._last_cmd_t, cmd))
                 if len(self.command_log) > 20000:
                     del self.command_log[:5000]
-            self.backend.set_command(cmd)
+            # a motor wired backwards turns the other way for the same duty
+            motor = dataclasses.replace(cmd, pwm=-pwm) if self.motor_backwards else cmd
+            self.backend.set_command(motor)
         elif isinstance(frame, ConfigFrame):
             self.configs_received += 1
             if not self.answer_config:
@@ -386,7 +429,8 @@ class FeederBoardEmulator:
             self.rate_hz = ack.rate_hz
             self._send(fd, framing.encode(ack))
         elif isinstance(frame, PingFrame):
-            self._send(fd, framing.encode(PongFrame(frame.seq, FIRMWARE_ID)))
+            pong = PongFrame(frame.seq, FIRMWARE_ID, self.boot_count, self.reset_cause)
+            self._send(fd, framing.encode(pong))
         # frames only a board sends are ignored (the real firmware does the same)
 
     def _nak(self, reason: str, line: bytes) -> None:
@@ -395,14 +439,21 @@ class FeederBoardEmulator:
             self._send(fd, framing.encode(framing.nak_for(reason, line)))
 
     def _report(self, fd: int) -> None:
+        if self._boot_pending and not self.silent:
+            self._boot_pending = False
+            boot = BootFrame(self._seq, self.boot_count, self.reset_cause, FIRMWARE_ID)
+            self._seq = framing.seq_next(self._seq)
+            self._send(fd, framing.encode(boot))
         fb = self.backend.feedback()
         with self._lock:
             applied = self._applied
             faults = int(fb.faults) | int(self.extra_faults)
             if self._watchdog_active:
                 faults |= int(FeederFault.WATCHDOG)
-        ticks = fb.encoder_ticks
+        ticks = fb.encoder_ticks - self._count_at_boot  # the count starts at 0 at every boot
         speed = fb.wheel_speed_rad_s
+        if self.reverse_encoder:
+            ticks, speed = -ticks, -speed
         if self.encoder_stalled:
             if self._stall_ticks is None:
                 self._stall_ticks = ticks
@@ -413,7 +464,7 @@ class FeederBoardEmulator:
         pwm = 0.0 if (applied.brake or not applied.enable) else applied.pwm
         frame = FeedbackFrame(
             seq=self._seq,
-            board_ms=int(self.clock() * 1000.0) % (framing.UINT32_MAX + 1),
+            board_ms=int((self.clock() - self._booted_t) * 1000.0) % (framing.UINT32_MAX + 1),
             encoder_ticks=_clamp(ticks, framing.INT32_MIN, framing.INT32_MAX),
             wheel_speed_mrad_s=_clamp(round(speed * 1000.0), -1_000_000, 1_000_000),
             pwm_permille=_clamp(round(pwm * 1000.0), -1000, 1000),

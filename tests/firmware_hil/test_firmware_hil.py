@@ -103,7 +103,7 @@ def test_watchdog_trips_on_the_mcu_clock_and_recovers(hil: Hil) -> None:
     drv.open()
     try:
         wait_until(lambda: drv.read() is not None, 20.0, "feedback from the firmware")
-        assert drv.firmware == "tc-fb-1.0"
+        assert drv.firmware == "tc-fb-1.1"
         fb = drv.read()
         assert fb is not None and FeederFault.WATCHDOG in fb.faults and fb.brake_engaged
         st = board.state
@@ -165,7 +165,7 @@ def test_payout_and_haul_in_through_the_pins_and_the_plant(
 # --------------------------------------------------------------------------------------------
 
 NAK_RE = re.compile(rb"\$TCNAK,1,(\d+),(\d+)\*[0-9A-F]{4}")
-PONG_RE = re.compile(rb"\$TCPONG,1,(\d+),([A-Za-z0-9_.-]+)\*[0-9A-F]{4}")
+PONG_RE = re.compile(rb"\$TCPONG,1,(\d+),(?:\d+,\d+,)?([A-Za-z0-9_.-]+)\*[0-9A-F]{4}")  # issue 20: boot fields
 
 
 def frame(body: bytes) -> bytes:
@@ -447,23 +447,33 @@ def test_fault_bits_from_the_firmware_and_the_hosts_reaction(
         assert s.status.failsafe and s.status.pwm_command == 0.0
         return s
 
-    async def calm(what: str) -> None:
+    async def calm(what: str, latched: bool = True) -> None:
+        """The bit clears at the board, the fault stays latched at the host (issue 20) until
+        a person re-selects a mode: then the feeder runs again. (The power-up WATCHDOG bit, in
+        hold, latches nothing: nothing was running.)"""
+        s = await until(rt, lambda s: board_faults(s) == FeederFault.NONE, 5.0, f"{what} bit")
+        await asyncio.sleep(0.3)
+        s = rt.latest()
+        assert s.status.rearm_required == latched and s.status.mode == Mode.HOLD, alarms(s)
+        again = SetMode(Mode.LENGTH, target_length_m=s.status.length_m, source="test")
+        answer = await rt.submit(again)
+        assert answer.accepted, answer.reason
         await until(
             rt,
             lambda s: (
-                board_faults(s) == FeederFault.NONE
-                and not s.status.failsafe
+                not s.status.failsafe
+                and not s.status.rearm_required
                 and AlarmCode.FEEDER_FAULT not in alarms(s)
             ),
             5.0,
-            f"{what} cleared",
+            f"{what} re-armed",
         )
 
     async def main() -> None:
         await rt.start()
         try:
             await until(rt, lambda s: s.feeder is not None and s.vehicle is not None, 20, "inputs")
-            await calm("power-up WATCHDOG")
+            await calm("power-up WATCHDOG", latched=False)
             length = rt.latest().status.length_m
             answer = await rt.submit(SetMode(Mode.LENGTH, target_length_m=length + 0.3))
             assert answer.accepted, answer.reason
@@ -565,3 +575,61 @@ def test_pin_state_is_the_h_bridge_command() -> None:
     assert PinState(*(0, 76, 1, 1, 1, 1, *[0] * 9)).command() == FeederCommand.hold()
     off = PinState(*(0, 76, 1, 0, 0, 1, *[0] * 9)).command()
     assert off == FeederCommand(pwm=0.0, enable=False, brake=False)
+
+
+def test_an_mcu_reset_in_length_mode_holds_and_doubts_the_length(
+    hil: Hil, plant_rig: PlantRig, tmp_path: Path
+) -> None:
+    """Issue 20 through the real firmware: the emulated ATmega resets (simavr's avr_reset,
+    MCUSR brown-out) while length mode pays out. The firmware boots again: its boot counter
+    one on in EEPROM, TCBOOT, the count from 0, its clock from 0. The host holds the feeder,
+    latched, keeps the length and doubts it; length mode is refused until it is proven, so no
+    cable is paid out again."""
+    board, _ = hil
+    rt, max_length_m = build_runtime(tmp_path, board, plant_rig)
+    world = plant_rig.emus.world
+    assert world is not None
+    mpt = world.plant.scenario.feeder.metres_per_tick
+
+    def true_ticks() -> int:
+        with world.lock:
+            return int(world.plant.feeder.ticks)
+
+    async def main() -> dict[str, float]:
+        await rt.start()
+        try:
+            await until(rt, lambda s: s.feeder is not None and s.vehicle is not None, 20, "inputs")
+            drv = rt.rig.feeder  # type: ignore[attr-defined]
+            await until(rt, lambda s: drv.boot_count is not None, 5.0, "the boot counter")
+            boot = drv.boot_count
+            length = rt.latest().status.length_m
+            target = min(length + 1.2, max_length_m - 0.1)
+            answer = await rt.submit(SetMode(Mode.LENGTH, target_length_m=target))
+            assert answer.accepted, answer.reason
+            await until(rt, lambda s: s.status.line_speed_m_s > 0.2, 6.0, "paying out")
+            before_m = rt.latest().status.length_m
+            t_reset = time.monotonic()
+            board.reset(4)
+            s = await until(
+                rt, lambda s: AlarmCode.BOARD_RESTARTED in alarms(s), 10.0, "BOARD_RESTARTED"
+            )
+            reaction_s = time.monotonic() - t_reset
+            assert s.status.mode == Mode.HOLD and s.status.rearm_required
+            assert not s.status.length_certain
+            [doubt] = [a.message for a in s.status.alarms if a.code == AlarmCode.LENGTH_UNCERTAIN]
+            assert f"boot {boot} -> {boot + 1}" in doubt and "BROWN_OUT" in doubt, doubt
+            assert abs(s.status.length_m - before_m) < 0.5  # carried over, not the count's 0
+            assert drv.boot_count == boot + 1
+            ticks_held = true_ticks()
+            refused = await rt.submit(SetMode(Mode.LENGTH, target_length_m=target))
+            assert not refused.accepted and "not proven" in refused.reason
+            await asyncio.sleep(3.0)
+            paid_again_m = (true_ticks() - ticks_held) * mpt
+            assert abs(paid_again_m) <= 0.3
+            return {"reaction_s": reaction_s, "paid_again_m": paid_again_m}
+        finally:
+            await rt.stop()
+
+    figures = asyncio.run(main())
+    assert rt.tick_errors == 0
+    print(f"\nMCU reset in length mode: {figures}")

@@ -33,7 +33,7 @@ from app.runtime.api import RuntimeSnapshot
 from app.runtime.clock import RealTimeClock
 from app.runtime.factory import build_hardware_parts
 from app.runtime.runtime import Runtime
-from controller.commands import AlarmCode, Mode, Release, SetMode
+from controller.commands import AlarmCode, Mode, ReferenceLength, Release, SetMode
 from controller.sensing import plant_flex_calibration
 from controller.signals import FeederCommand, FeederFault
 from controller.trajectories import TRAJECTORIES
@@ -89,6 +89,18 @@ async def until(
 
 def alarms(s: RuntimeSnapshot) -> set[AlarmCode]:
     return {a.code for a in s.status.alarms}
+
+
+async def rearm(rt: Runtime, what: str, mode: Mode = Mode.GAP) -> RuntimeSnapshot:
+    """Issue 20: a hardware fault while powered latches the feeder in hold; it runs again
+    only when a person re-selects a mode. Wait for the latch, re-arm, wait for calm."""
+    s = await until(rt, lambda s: s.status.rearm_required, 3.0, f"{what}: latched")
+    assert s.status.mode == Mode.HOLD and s.status.failsafe
+    await asyncio.sleep(0.3)
+    assert rt.latest().status.mode == Mode.HOLD  # it did not resume by itself
+    answer = await rt.submit(SetMode(mode, source="test"))
+    assert answer.accepted, answer.reason
+    return await until(rt, lambda s: not alarms(s) and not s.status.failsafe, 3.0, what)
 
 
 def all_inputs(s: RuntimeSnapshot) -> bool:
@@ -234,6 +246,17 @@ class Live:
         return self.emus.board
 
     @property
+    def true_length_m(self) -> float:
+        """The deployed length as the plant knows it (a mark read on the tether)."""
+        world = self.emus.world
+        assert world is not None
+        with world.lock:
+            sc = world.plant.scenario
+            return float(
+                sc.deployed_length_m + world.plant.feeder.ticks * sc.feeder.metres_per_tick
+            )
+
+    @property
     def vehicle(self) -> Any:
         return self.emus.vehicle
 
@@ -345,7 +368,7 @@ async def _fault_sequence(live: Live) -> None:
         t_hold = await live.first_hold_at_board_after(t_cut)
         live.reactions["board silent -> hold at the board"] = t_hold - last_fb.t_s
         live.board.silent = False
-        await until(rt, lambda s: not alarms(s) and not s.status.failsafe, 3.0, "board back")
+        await rearm(rt, "board back")  # issue 20: lost while powered, latched until re-armed
 
         # -- host -> board silent: the board's own watchdog stops the motor ------------------
         trips = len(live.board.watchdog_trips)
@@ -359,7 +382,7 @@ async def _fault_sequence(live: Live) -> None:
         assert s.feeder is not None and FeederFault.WATCHDOG in s.feeder.faults
         assert s.status.failsafe
         live.board.deaf = False
-        await until(rt, lambda s: not alarms(s) and not s.status.failsafe, 3.0, "watchdog clear")
+        await rearm(rt, "watchdog clear")
 
         # -- the port disappears and reappears -------------------------------------------------
         live.emus.pty.vanish()  # type: ignore[union-attr]
@@ -372,14 +395,15 @@ async def _fault_sequence(live: Live) -> None:
         await asyncio.sleep(0.5)
         live.emus.pty.reappear()  # type: ignore[union-attr]
         t_back = time.monotonic()
-        s = await until(
+        await until(
             rt,
-            lambda s: s.links["feeder"].state == LinkState.OPEN and not alarms(s)
-            and not s.status.failsafe,
+            lambda s: s.links["feeder"].state == LinkState.OPEN and s.status.ages.feeder_s
+            is not None and s.status.ages.feeder_s < st.feeder_max_age_s,
             5.0,
             "feeder reconnected",
         )  # fmt: skip
-        live.reactions["port back -> control resumed"] = s.t_s - t_back
+        s = await rearm(rt, "feeder reconnected")
+        live.reactions["port back -> control resumed (re-armed)"] = s.t_s - t_back
         assert s.links["feeder"].reconnects == 1
         del t_cut
 
@@ -410,9 +434,19 @@ async def _fault_sequence(live: Live) -> None:
         t_off = await live.first_hold_at_board_after(t_cut)
         live.reactions["encoder stall -> motor off at the board"] = t_off - t_cut
         live.board.encoder_stalled = False
+        # issue 20: the frozen count catches up with the wheel at once, further than it can
+        # turn in a period: implausible, latched, and the length (which missed the wheel's
+        # travel while the count was frozen) doubted; before, it was re-based in silence
+        s = await until(rt, lambda s: not s.status.length_certain, 3.0, "the length doubted")
+        assert "jumped by" in next(
+            a.message for a in s.status.alarms if a.code == AlarmCode.LENGTH_UNCERTAIN
+        )
         answer = await rt.submit(SetMode(Mode.HOLD, source="test"))  # acknowledges the stall
         assert answer.accepted, answer.reason
         await until(rt, lambda s: AlarmCode.ENCODER_STALL not in alarms(s), 3.0, "stall clear")
+        answer = await rt.submit(ReferenceLength(round(live.true_length_m, 3), source="test"))
+        assert answer.accepted, answer.reason  # read at a mark on the tether
+        await until(rt, lambda s: s.status.length_certain and not alarms(s), 3.0, "proven")
 
         # -- length limit: payout stops exactly there --------------------------------------
         refused = await rt.submit(Release(length_m=3.0, speed_m_s=0.3, source="test"))

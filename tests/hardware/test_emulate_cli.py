@@ -38,7 +38,7 @@ def test_emulate_feeder_and_rov_subprocess(tmp_path: Path) -> None:
             wait_until(lambda: drv.read() is not None, timeout_s=10.0, what="board sample")
             drv.write(FeederCommand(pwm=0.0, brake=True))
             wait_until(lambda: drv.status().state == LinkState.OPEN)
-            assert drv.firmware == "tc-emu-1.0"
+            assert drv.firmware == "tc-emu-1.1"
         finally:
             drv.close()
         wait_until(lambda: vehicle.read() is not None, timeout_s=10.0, what="vehicle telemetry")

@@ -42,7 +42,7 @@ def test_samples_arrive_converted_to_si(
     assert fb.faults == FeederFault.NONE
     assert fb.t_s in stamps  # stamped with the injected clock on reception
     assert driver.status().state == LinkState.OPEN
-    assert driver.firmware == "tc-emu-1.0"
+    assert driver.firmware == "tc-emu-1.1"
     assert driver.config_ack is not None and driver.config_ack.ticks_per_rev == 2048
 
 

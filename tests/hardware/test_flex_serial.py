@@ -25,7 +25,7 @@ def test_flex_samples_over_a_pty_and_recovery(tmp_path: Path) -> None:
         assert sample is not None and sample.counts == 1234 and sample.adc_max == 4095
         value["counts"] = 3000
         wait_until(lambda: drv.read().counts == 3000)  # type: ignore[union-attr]
-        assert drv.firmware == "tc-emu-1.0"
+        assert drv.firmware == "tc-emu-1.1"
         # wrong ADC range on the wire: dropped and counted, the last good sample stays
         board.adc_max = 1023
         value["counts"] = 500

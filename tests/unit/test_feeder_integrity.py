@@ -337,9 +337,10 @@ def test_references_are_refused_while_steering_on_the_length_or_out_of_the_tethe
 def test_outages_resets_and_jumps_never_change_the_length_silently(
     events: list[tuple[str, float, int]],
 ) -> None:
-    """Whatever happens to the board while the wheel turns (driven here by the test, at any
-    duty), a length the core calls proven is the true one to two ticks; every event that
-    breaks the count leaves it unproven, with its alarm."""
+    """Whatever happens to the board while the wheel turns (driven here by the test at any
+    duty, unless the core brakes it, as a board does), a length the core calls proven is the
+    true one to two ticks; every event that breaks the count leaves it unproven, with its
+    alarm."""
     c = FeederController(CFG, LinearModel(), SettableGap(0.7))
     w = FaultyWheel(CFG)
     truth0 = w.true_m - CFG.initial_length_m
@@ -358,12 +359,16 @@ def test_outages_resets_and_jumps_never_change_the_length_silently(
         w.silent = kind == "outage"
         if kind == "reboot":
             w.reboot(k * DT, with_counter=pwm > 0.0)
-        elif kind == "jump":  # beyond one period at full speed (588 ticks): below, a jump
-            # is motion as far as any count can tell (the motion check catches a wrong way)
-            w.jump_ticks += int(math.copysign(600 + abs(pwm) * 1e6, pwm))
-        w.write(FeederCommand(pwm=pwm, enable=True, brake=False))
+        elif kind == "jump":  # beyond the allowance for one period (588 ticks) plus what
+            # the wheel itself turns in it (391 at full speed): a smaller jump added to the
+            # wheel's own motion can look like motion to any count (the motion check catches
+            # a count that runs the wrong way)
+            w.jump_ticks += int(math.copysign(1000 + abs(pwm) * 1e6, pwm))
+        driven = FeederCommand(pwm=pwm, enable=True, brake=False)
         for i in range(n):
-            tick(10**8 if kind == "spike" and i == 0 else 0)
+            out = tick(10**8 if kind == "spike" and i == 0 else 0)
+            # the test drives the wheel, but the core's brake wins (a real board applies it)
+            w.write(out.feeder_command if out.feeder_command.brake else driven)
             w.step(DT)
     w.silent = False
     w.write(FeederCommand.hold())  # settle: the board back, the wheel still, samples counted

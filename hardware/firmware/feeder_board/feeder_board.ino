@@ -7,13 +7,14 @@
 //
 // Protocol: ASCII lines  $TC<TYPE>,<version>,<seq>,...*<CRC16 hex>\r\n
 //   host -> board: CMD (pwm/enable/brake), CFG (ticks_per_rev, watchdog_ms, rate_hz), PING
-//   board -> host: FB (feedback at rate_hz), CFA, PONG, NAK
+//   board -> host: FB (feedback at rate_hz), CFA, PONG, NAK, BOOT (once, at every boot)
 // Watchdog: no valid CMD for watchdog_ms (default 250) -> duty 0, brake on, WATCHDOG bit set,
 // until the next valid CMD. Power-up starts tripped. Only CMD feeds the watchdog.
 //
 // SPDX-License-Identifier: MIT
 
 #include <Arduino.h>
+#include <avr/eeprom.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -34,7 +35,7 @@ const long UNDERVOLTAGE_MV = 10500;
 
 // ---- protocol constants -------------------------------------------------------------------------
 const uint8_t PROTOCOL_VERSION = 1;
-const char FIRMWARE_ID[] = "tc-fb-1.0";
+const char FIRMWARE_ID[] = "tc-fb-1.1";
 const uint8_t MAX_LINE = 96;
 const uint8_t FAULT_WATCHDOG = 1, FAULT_OVERCURRENT = 2, FAULT_UNDERVOLTAGE = 4,
               FAULT_ENCODER = 8, FAULT_ESTOP = 16, FAULT_DRIVER = 32;
@@ -59,6 +60,22 @@ unsigned int txSeq = 0;
 char line[MAX_LINE + 1];
 uint8_t lineLen = 0;
 bool inFrame = false;
+
+// ---- the board's life (issue 20) ------------------------------------------------------------------
+// The host must know when the board restarted: its count starts again at 0 and its
+// configuration at the defaults above. A boot counter in EEPROM (one more at every boot,
+// wrapping at 65536) and the reset cause (MCUSR: 1 power-on, 2 external/reset pin, 4 brown-out,
+// 8 watchdog) go out in TCBOOT at every boot and in every TCPONG. MCUSR is read before main()
+// and cleared (.init3), as the AVR keeps its bits across resets; a bootloader that clears it
+// first leaves 0 here.
+uint16_t *const EEPROM_BOOT_COUNT = (uint16_t *)0;
+uint16_t bootCount = 0;
+uint8_t resetCause __attribute__((section(".noinit")));
+void readResetCause(void) __attribute__((naked, used, section(".init3")));
+void readResetCause(void) {
+  resetCause = MCUSR & 0x0F;
+  MCUSR = 0;
+}
 
 // ---- CRC-16/CCITT-FALSE ---------------------------------------------------------------------------
 uint16_t crc16(const char *data, size_t len) {
@@ -211,8 +228,9 @@ void handleLine(char *text, uint8_t len) {
     sendBody(out);
   } else if (strcmp(f[0], "TCPING") == 0) {
     if (n != 3) { sendNak(seq, NAK_BAD_VALUE); return; }
-    char out[48];
-    snprintf(out, sizeof(out), "TCPONG,%u,%ld,%s", PROTOCOL_VERSION, seq, FIRMWARE_ID);
+    char out[56];
+    snprintf(out, sizeof(out), "TCPONG,%u,%ld,%u,%u,%s", PROTOCOL_VERSION, seq, bootCount,
+             resetCause, FIRMWARE_ID);
     sendBody(out);
   } else if (strncmp(f[0], "TC", 2) == 0) {
     sendNak(seq, NAK_UNKNOWN_TYPE);
@@ -293,6 +311,13 @@ void setup() {
   attachInterrupt(digitalPinToInterrupt(PIN_ENC_A), onEncoder, CHANGE);
   attachInterrupt(digitalPinToInterrupt(PIN_ENC_B), onEncoder, CHANGE);
   Serial.begin(115200);
+  bootCount = eeprom_read_word(EEPROM_BOOT_COUNT) + 1;  // 0xFFFF (erased) + 1 = 0
+  eeprom_update_word(EEPROM_BOOT_COUNT, bootCount);
+  char boot[56];
+  snprintf(boot, sizeof(boot), "TCBOOT,%u,%u,%u,%u,%s", PROTOCOL_VERSION, txSeq, bootCount,
+           resetCause, FIRMWARE_ID);
+  sendBody(boot);
+  txSeq = (txSeq + 1) & 0xFFFF;
   lastReportMs = millis();
   nextReportUs = micros();
 }

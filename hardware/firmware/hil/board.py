@@ -234,6 +234,11 @@ class HilBoard:
     def glitch_encoder(self) -> None:
         self._send("glitch")
 
+    def reset(self, cause: int = 4) -> None:
+        """Reset the emulated MCU (simavr's avr_reset) with MCUSR = ``cause`` (default 4,
+        brown-out): the real firmware boots again, its EEPROM kept."""
+        self._send(f"reset {int(cause)}")
+
     def close(self) -> None:
         self._send("quit")
         try:

@@ -14,6 +14,9 @@
 //                      quadrature pins 2/3 there, spreading the edges over the time since the last
 //                      update; "enc" with a jump > 1 step at once is what a lost edge looks like
 //     glitch           one illegal quadrature transition (both channels flip at once)
+//     reset CAUSE      the MCU resets (simavr's avr_reset) with MCUSR = CAUSE (1 power-on,
+//                      2 external, 4 brown-out, 8 watchdog) and starts the firmware again; the
+//                      EEPROM keeps its contents, as on the chip
 //     quit
 // * State on stdout every 4 ms of MCU time, one line:
 //     S t_us duty dir brake enable pwm_mode enc rx_bytes rx_peak rx_drop cmd_frames last_cmd_us
@@ -59,6 +62,7 @@
 #define F_CPU_HZ 16000000UL
 // ATmega328P data-space addresses
 #define R_PORTB 0x25
+#define R_MCUSR 0x54
 #define R_TCCR1A 0x80
 #define R_OCR1AL 0x88
 #define R_UCSR0A 0xC0
@@ -234,6 +238,31 @@ static void encoder_update(int64_t target) {
   enc_target = target;
 }
 
+// What the board around the MCU sets up, at power-up and again after a reset (avr_reset resets
+// the UART's flags and drops every cycle timer): UART0 without stdio echo or poll-sleep (it
+// would sleep the simulation), the INT0/INT1 level emulation off, the RX and encoder pumps, and
+// the pins and ADC levels the board holds (the e-stop loop, the encoder, the analog inputs).
+static uint8_t estop_level;
+static uint32_t adc0_mv, adc1_mv;
+
+static void attach_board(void) {
+  uint32_t flags = 0;
+  avr_ioctl(avr, AVR_IOCTL_UART_GET_FLAGS('0'), &flags);
+  flags &= ~(uint32_t)(AVR_UART_FLAG_STDIO | AVR_UART_FLAG_POLL_SLEEP);
+  avr_ioctl(avr, AVR_IOCTL_UART_SET_FLAGS('0'), &flags);
+  // INT0/INT1 power up in "low level" mode, for which simavr polls the pin every cycle while it
+  // is low (until it goes high): with the encoder parked at 00 that would cost 5x the run time.
+  // The firmware uses CHANGE (attachInterrupt), never level mode: turn that emulation off.
+  avr_extint_set_strict_lvl_trig(avr, 0, 0);
+  avr_extint_set_strict_lvl_trig(avr, 1, 0);
+  set_encoder_pins(enc_pos);
+  drive_pin(estop, 7, estop_level);
+  avr_raise_irq(adc0, adc0_mv);
+  avr_raise_irq(adc1, adc1_mv);
+  avr_cycle_timer_register(avr, 16000, rx_pump, NULL);
+  avr_cycle_timer_register(avr, 16000, enc_pump, NULL);
+}
+
 // ---- control channel --------------------------------------------------------------------------
 static char ctl[4096];
 static size_t ctl_len;
@@ -242,14 +271,21 @@ static int control_line(char *s) {
   long a, b;
   long long t;
   if (sscanf(s, "adc %ld %ld", &a, &b) == 2 && (a == 0 || a == 1) && b >= 0 && b <= 5000) {
+    *(a == 0 ? &adc0_mv : &adc1_mv) = (uint32_t)b;
     avr_raise_irq(a == 0 ? adc0 : adc1, (uint32_t)b);
   } else if (sscanf(s, "estop %ld", &a) == 1 && (a == 0 || a == 1)) {
+    estop_level = (uint8_t)a;
     drive_pin(estop, 7, (int)a);
   } else if (sscanf(s, "enc %lld", &t) == 1) {
     encoder_update((int64_t)t);
   } else if (strncmp(s, "glitch", 6) == 0) {
     enc_target = enc_pos = enc_pos + 2;  // skip a state: both channels change together
     set_encoder_pins(enc_pos);
+  } else if (sscanf(s, "reset %ld", &a) == 1 && a >= 0 && a <= 15) {
+    avr_reset(avr);  // the peripherals and simavr's cycle timers too: the board is re-attached
+    attach_board();
+    avr->data[R_MCUSR] = (uint8_t)a;  // what the chip's reset logic leaves for the firmware
+
   } else if (strncmp(s, "quit", 4) == 0) {
     return 1;
   } else if (s[0] != '\0') {
@@ -335,11 +371,6 @@ int main(int argc, char **argv) {
   avr->vcc = avr->avcc = avr->aref = 5000;  // Uno: AVCC = 5 V, the analogRead reference
   if (argc > 2) serial_addr = (uint16_t)(strtoul(argv[2], NULL, 0) & 0xFFFF);
 
-  // UART0 <-> own pty, no stdio echo, no poll-sleep (it would sleep the simulation)
-  uint32_t flags = 0;
-  avr_ioctl(avr, AVR_IOCTL_UART_GET_FLAGS('0'), &flags);
-  flags &= ~(uint32_t)(AVR_UART_FLAG_STDIO | AVR_UART_FLAG_POLL_SLEEP);
-  avr_ioctl(avr, AVR_IOCTL_UART_SET_FLAGS('0'), &flags);
   uart_in = avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_INPUT);
   for (avr_io_t *io = avr->io_port; io != NULL; io = io->next) {
     if (strcmp(io->kind, "uart") == 0 && ((avr_uart_t *)io)->name == '0') uart0 = (avr_uart_t *)io;
@@ -369,17 +400,11 @@ int main(int argc, char **argv) {
   adc1 = avr_io_getirq(avr, AVR_IOCTL_ADC_GETIRQ, ADC_IRQ_ADC1);
   avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('B'), 2), brake_pin, NULL);
   avr_register_io_write(avr, R_OCR1AL, ocr1a_written, NULL);
-  // INT0/INT1 power up in "low level" mode, for which simavr polls the pin every cycle while it
-  // is low (until it goes high): with the encoder parked at 00 that would cost 5x the run time.
-  // The firmware uses CHANGE (attachInterrupt), never level mode: turn that emulation off.
-  avr_extint_set_strict_lvl_trig(avr, 0, 0);
-  avr_extint_set_strict_lvl_trig(avr, 1, 0);
   set_encoder_pins(0);
   drive_pin(estop, 7, 0);  // e-stop loop closed
   avr_raise_irq(adc0, 0);
   avr_raise_irq(adc1, 0);
-  avr_cycle_timer_register(avr, 16000, rx_pump, NULL);
-  avr_cycle_timer_register(avr, 16000, enc_pump, NULL);
+  attach_board();
 
   printf("pty %s\n", name);
   fflush(stdout);
