@@ -165,7 +165,8 @@ def test_payout_and_haul_in_through_the_pins_and_the_plant(
 # --------------------------------------------------------------------------------------------
 
 NAK_RE = re.compile(rb"\$TCNAK,1,(\d+),(\d+)\*[0-9A-F]{4}")
-PONG_RE = re.compile(rb"\$TCPONG,1,(\d+),(?:\d+,\d+,)?([A-Za-z0-9_.-]+)\*[0-9A-F]{4}")  # issue 20: boot fields
+# firmware 1.1 (issue 20): seq, boot counter, reset cause, firmware
+PONG_RE = re.compile(rb"\$TCPONG,1,(\d+),(?:\d+,\d+,)?([A-Za-z0-9_.-]+)\*[0-9A-F]{4}")
 
 
 def frame(body: bytes) -> bytes:
