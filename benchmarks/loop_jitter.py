@@ -6,6 +6,7 @@ The logic lives in app/evaluation/bench_loop.py (``tetherctl bench loop``).
 
     .venv/bin/python benchmarks/loop_jitter.py [--duration 20] [--rates 25 100] [--spin 0]
     .venv/bin/python benchmarks/loop_jitter.py --duration 600 --rates 100   # the 10 min figure
+    .venv/bin/python benchmarks/loop_jitter.py --quick   # 2 s per rate; exit code not judged
 """
 
 from __future__ import annotations

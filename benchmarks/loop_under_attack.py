@@ -6,7 +6,9 @@ baseline measured in the same run, and the latest tick, while
   (c) the audit log's disk stalls 500 ms per write while an operator sends commands.
 
 Targets: >= 99 % of the ticks kept, jitter p99 <= 2x idle, no tick done later than 50 ms after
-its deadline. PASS/FAIL per scenario; exit code 1 on any miss.
+its deadline. PASS/FAIL per scenario; exit code 1 on any miss (not with ``--quick``: 2 s per
+scenario, 1 s to settle, every scenario still run; PASS/FAIL is printed but the exit code is 0
+whatever it says; with ``--probe``, 2 s per case).
 
 The console is the real one (``app.api.main.create_app``: simulated plant, recorder, 3D view,
 one uvicorn worker) in a server subprocess this script starts (``--serve``); the attackers run in
@@ -32,8 +34,8 @@ loop in a thread or in a process of its own, next to a main thread that holds th
 
     .venv/bin/python benchmarks/loop_under_attack.py [--seconds 10] [--json] [--no-viewer]
         [--isolation process|thread] [--rt-priority 10] [--scenarios idle a5 a50 b c]
-        [--body-limit 65536] [--switch-interval 0.005] [--sample-stalls]
-    .venv/bin/python benchmarks/loop_under_attack.py --probe [--seconds 5] [--json]
+        [--body-limit 65536] [--switch-interval 0.005] [--sample-stalls] [--quick]
+    .venv/bin/python benchmarks/loop_under_attack.py --probe [--seconds 5] [--json] [--quick]
 """
 
 from __future__ import annotations
@@ -574,6 +576,8 @@ def judge(row: dict[str, Any], idle_p99_ms: float) -> dict[str, Any]:
 
 
 def attack_main(args: argparse.Namespace) -> int:
+    from app.cli.bench import QUICK_NOTE, exit_code
+
     rows: list[dict[str, Any]] = []
     with tempfile.TemporaryDirectory(prefix="loop-attack-") as tmp:
         srv = Server(args, Path(tmp))
@@ -616,11 +620,15 @@ def attack_main(args: argparse.Namespace) -> int:
         },
         "pass": all(r["pass"] for r in judged),
     }
+    if args.quick:
+        summary["quick"] = True
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
         _print_table(summary)
-    return 0 if summary["pass"] else 1
+    if args.quick:
+        print(QUICK_NOTE, file=sys.stderr if args.json else sys.stdout)
+    return exit_code(summary["pass"], args.quick)
 
 
 def _print_table(s: dict[str, Any]) -> None:
@@ -760,6 +768,8 @@ def probe_case(
 
 
 def probe_main(args: argparse.Namespace) -> int:
+    from app.cli.bench import QUICK_NOTE
+
     rows = []
     hogs = ("none", "python", "stall", "json64k", "json5")
     cases: list[tuple[str, float | None]] = [
@@ -781,10 +791,14 @@ def probe_main(args: argparse.Namespace) -> int:
                 )
     if args.json:
         print(json.dumps(rows, indent=2))
+    if args.quick:
+        print(QUICK_NOTE, file=sys.stderr if args.json else sys.stdout)
     return 0
 
 
 def main(argv: list[str] | None = None) -> int:
+    from app.cli.bench import add_quick_argument, apply_quick
+
     ap = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     ap.add_argument("--seconds", type=float, default=10.0, help="per scenario")
     ap.add_argument("--loop-hz", type=float, default=25.0)
@@ -820,7 +834,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--port", type=int, default=0, help=argparse.SUPPRESS)
     ap.add_argument("--viewer-port", type=int, default=0, help=argparse.SUPPRESS)
     ap.add_argument("--data-dir", default="", help=argparse.SUPPRESS)
+    add_quick_argument(ap, seconds=2.0, settle=1.0)
     args = ap.parse_args(argv)
+    apply_quick(args)
     if args.serve:
         return _serve(args)
     if args.probe:

@@ -3,18 +3,35 @@ MoorDyn v2 (MoorDyn-C, ``pip install moordyn``; the ``bench`` extra). Prints the
 speed curves of both and the real-time factor of each, measured in the same run.
 
 The case (both solvers): Section 3.3 geometry (feeder on the surface, ROV attachment 4 m away
-at 0.5 m depth, V-system 1 m of cable from the ROV, 5 m of cable deployed), neutral 4 mm tether
-(Table 1: EI 5.7e-4 N m^2, C_D 1.8), buoys and ballast as point bodies with their mass,
+at 0.5 m depth, V-system 1 m of cable from the ROV, 6 m of cable deployed), neutral 4 mm
+tether (Table 1: EI 5.7e-4 N m^2, C_D 1.8), buoys and ballast as point bodies with their mass,
 volume, drag area (Section 2.2 A) and added mass. Steady state at speed v: feeder AND ROV move
 together at v (a feeder on a surface vehicle), so the whole system translates at v through
 still water, which is the steady-state model's assumption; mean gap over the last 5 s of 30 s.
+MoorDyn's input is written from the plant's initial layout (``moordyn_input``), so the two
+solvers start from the same nodes, bodies and line lengths.
+
+Deployed length (2026-12-24, issue 18): the case had 5 m, which cannot be laid out: the 1 m
+offset and the V (2 x 0.6 m) take 2.2 m from the ROV, leaving 2.8 m for the 2.84 m straight
+line from buoy B1 (x 2.8 m, 0.5 m deep) to the feeder; the plant's layout now refuses it
+("cannot reach the ROV"; before 2026-12-14 the layout lengthened the feeder's first segment
+to make up the shortfall). 6 m is the smallest half-metre length with which both solvers run
+the whole case: 3.8 m of cable on that 2.84 m line, sagging to 1.4 m deep; the rest of the
+case is unchanged. (5.5 m reaches too, but at v = 0 MoorDyn's hinged V, which drifts up through the
+surface it does not model, diverges to NaN at t = 19.7 s; with 6 m it does so only after
+45 s, so past the 30 s run. MoorDyn's steps are fixed, so this does not vary from run to
+run.) The paper's 10 m would hang 7.8 m of cable in a loop 3.6 m deep, whose drag on B1
+makes it a different case from the steady-state model's (T1 = the drag of 0.5 m of cable),
+and MoorDyn diverges on it at v = 0 as well.
 
 Differences that are the solvers', not the case's: MoorDyn's cable is elastic (EA finite: we
 use 2000 N, so < 0.05 % stretch here, and its explicit time step follows from it), and its
 points are hinges (a line's EI does not carry a moment across a point), so its V has no
 bending stiffness at the buoys and the ballast, which lowers its gap at low speed.
 
-Run: ``.venv/bin/python benchmarks/moordyn_compare.py [--speeds 0 0.2 0.4 0.6 0.8]``
+Run: ``.venv/bin/python benchmarks/moordyn_compare.py [--speeds 0 0.2 0.4 0.6 0.8] [--quick]``
+(``--quick``: every speed, 6 s each with the mean of the last 2 s; not a steady state, and
+the exit code does not judge anything; it is 0 whenever both solvers ran)
 """
 
 from __future__ import annotations
@@ -44,7 +61,7 @@ from hardware.sim.plant import Plant
 
 FEEDER = np.array([0.0, 0.0, 0.0])
 ROV = np.array([4.0, 0.0, 0.5])  # attachment point (z down)
-DEPLOYED_M = 5.0
+DEPLOYED_M = 6.0  # 5 m could not reach the ROV (see the docstring)
 OFFSET_M = 1.0
 DURATION_S = 30.0
 AVERAGE_S = 5.0
@@ -71,20 +88,22 @@ def plant_scenario(speed: float) -> PlantScenario:
     )
 
 
-def run_plant(speed: float) -> tuple[float, float]:
+def run_plant(
+    speed: float, duration_s: float = DURATION_S, average_s: float = AVERAGE_S
+) -> tuple[float, float]:
     s = plant_scenario(speed)
     p = Plant(s, np.random.default_rng(0))
     p.step(0.02)  # JIT outside the timing
     c0 = time.process_time()
-    p.advance_to(DURATION_S - AVERAGE_S)
+    p.advance_to(duration_s - average_s)
     gaps = []
-    while p.t_s < DURATION_S - 1e-9:
+    while p.t_s < duration_s - 1e-9:
         p.step(0.1)
         g = p.true_gap_m
         assert g is not None
         gaps.append(g)
     cpu = time.process_time() - c0
-    return float(np.mean(gaps)), (DURATION_S - 0.02) / cpu
+    return float(np.mean(gaps)), (duration_s - 0.02) / cpu
 
 
 def moordyn_input(p: VSystemParams, plant: Plant) -> str:
@@ -175,7 +194,9 @@ def _quiet_stdout() -> Iterator[None]:
         os.close(saved)
 
 
-def run_moordyn(speed: float, workdir: Path) -> tuple[float, float, float]:
+def run_moordyn(
+    speed: float, workdir: Path, duration_s: float = DURATION_S, average_s: float = AVERAGE_S
+) -> tuple[float, float, float]:
     import moordyn
 
     p = VSystemParams()
@@ -195,14 +216,14 @@ def run_moordyn(speed: float, workdir: Path) -> tuple[float, float, float]:
     gaps = []
     t = 0.0
     c0 = time.process_time()
-    n = round(DURATION_S / dt_c)
+    n = round(duration_s / dt_c)
     with _quiet_stdout():
         for k in range(n):
             t = k * dt_c
             xf = feeder + np.array([speed * (t + dt_c), 0.0, 0.0])
             xr = rov + np.array([speed * (t + dt_c), 0.0, 0.0])
             moordyn.Step(system, [*xf, *xr], vel, t, dt_c)
-            if t + dt_c > DURATION_S - AVERAGE_S:
+            if t + dt_c > duration_s - average_s:
                 pa = np.array(moordyn.GetPointPos(b1))
                 pb = np.array(moordyn.GetPointPos(b2))
                 gaps.append(float(np.linalg.norm(pa - pb)))
@@ -210,27 +231,35 @@ def run_moordyn(speed: float, workdir: Path) -> tuple[float, float, float]:
     dt_m = DT_MD
     with _quiet_stdout():
         moordyn.Close(system)
-    return float(np.mean(gaps)), DURATION_S / cpu, dt_m
+    return float(np.mean(gaps)), duration_s / cpu, dt_m
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
+    from app.cli.bench import QUICK_NOTE, add_quick_argument, apply_quick
+
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--speeds", type=float, nargs="+", default=[0.0, 0.2, 0.4, 0.6, 0.8])
-    args = ap.parse_args()
+    ap.add_argument("--duration", type=float, default=DURATION_S, help="simulated s per speed")
+    ap.add_argument("--average", type=float, default=AVERAGE_S, help="mean gap of the last S")
+    add_quick_argument(ap, duration=6.0, average=2.0)
+    args = ap.parse_args(argv)
+    quick = apply_quick(args)
+    if not 0.0 < args.average < args.duration:
+        ap.error("--average: must be in (0, --duration)")
     speeds = [float(v) for v in args.speeds]
     params = VSystemParams()
     # the model with T1 = drag of dh = 0.5 m of cable and T1c = 0 (no feeder resistance here)
     model = solve_steady_states(dataclasses.replace(params, t1c_n=0.0), speeds)
     print(
-        "same case in both solvers (30 s at each speed, mean gap of the last 5 s); model: "
-        "eqs. 13-14 with T1c = 0"
+        f"same case in both solvers ({DEPLOYED_M:g} m deployed; {args.duration:g} s at each "
+        f"speed, mean gap of the last {args.average:g} s); model: eqs. 13-14 with T1c = 0"
     )
     print(" speed | plant gap  RTF(cpu) | MoorDyn gap  RTF(cpu)  dtM     | model gap")
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for v, m in zip(speeds, model, strict=True):
-            g_p, rtf_p = run_plant(v)
-            g_m, rtf_m, dt_m = run_moordyn(v, Path(tmp))
+            g_p, rtf_p = run_plant(v, args.duration, args.average)
+            g_m, rtf_m, dt_m = run_moordyn(v, Path(tmp), args.duration, args.average)
             rows.append((v, g_p, rtf_p, g_m, rtf_m))
             print(
                 f"  {v:.2f} | {g_p:8.3f}  {rtf_p:7.0f}x | {g_m:10.3f}  {rtf_m:7.1f}x  "
@@ -243,6 +272,8 @@ def main() -> int:
         f"mean real-time factor: plant {rp:.0f}x, MoorDyn {rm:.1f}x (plant / MoorDyn = "
         f"{rp / rm:.0f}x); ballast net weight {ballast_net_weight_n(params):.3f} N"
     )
+    if quick:
+        print(QUICK_NOTE)
     return 0
 
 

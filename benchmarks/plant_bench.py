@@ -1,5 +1,7 @@
 """Plant benchmark (issue 3): real-time factor of the evaluation and stress cases, startup and
-peak memory. Same as ``tetherctl bench plant``; run ``python benchmarks/plant_bench.py --json``.
+peak memory. Same as ``tetherctl bench plant``; run ``python benchmarks/plant_bench.py --json``
+(``--quick``: 2 simulated s, best of 1, every case and both startups once; exit code 0 whatever
+the figures).
 """
 
 from __future__ import annotations

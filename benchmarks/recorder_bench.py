@@ -11,6 +11,10 @@ jitter at 100 Hz with recording on versus off.
    medians over the runs, plus overruns.
 
     .venv/bin/python benchmarks/recorder_bench.py [--ticks 100000] [--duration 10] [--rounds 3]
+        [--json] [--quick]
+
+``--quick``: 10000 ticks, one pair of 2 s jitter runs (off and on); the exit code does not
+judge the targets (it is 0 here anyway).
 """
 
 from __future__ import annotations
@@ -28,6 +32,7 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from app.cli.bench import QUICK_NOTE, add_quick_argument, apply_quick
 from app.recording.recorder import Recorder
 from app.runtime.api import RuntimeSnapshot
 from app.runtime.factory import build_sim_runtime
@@ -126,13 +131,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--duration", type=float, default=10.0, help="seconds per jitter run")
     parser.add_argument("--rounds", type=int, default=3, help="pairs of runs (off/on)")
     parser.add_argument("--json", action="store_true")
+    add_quick_argument(parser, ticks=10_000, duration=2.0, rounds=1)
     args = parser.parse_args(argv)
+    quick = apply_quick(args)
     with tempfile.TemporaryDirectory() as d:
         tp = throughput(args.ticks, Path(d) / "tp")
         jt = jitter(args.duration, Path(d) / "jitter", args.rounds)
-    result = {"throughput": tp, "jitter_100hz": jt}
+    result: dict[str, Any] = {"throughput": tp, "jitter_100hz": jt}
+    if quick:
+        result["quick"] = True
     if args.json:
         print(json.dumps(result, indent=2))
+        if quick:
+            print(QUICK_NOTE, file=sys.stderr)
         return 0
     print(f"throughput: {tp['committed']} ticks in {tp['seconds']} s = {tp['ticks_per_s']} "
           f"ticks/s ({tp['x_100hz']} x the 100 Hz loop; target >= 50 x); record() "
@@ -148,6 +159,8 @@ def main(argv: list[str] | None = None) -> int:
               f"{j['jitter_p99_ms']:.3f} (runs: {each}) / max {j['jitter_max_ms']:.2f} ms; "
               f"compute p99 {j['compute_p99_ms']:.3f} ms; {j['overruns']} overruns in "
               f"{j['ticks']} ticks{extra}")  # fmt: skip
+    if quick:
+        print(QUICK_NOTE)
     return 0
 
 

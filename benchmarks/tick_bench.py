@@ -5,7 +5,9 @@
 telemetry ramping), timed per call with ``perf_counter_ns``. Baseline, measured in the same
 run: the same harness (building the inputs) with a trivial function instead of the tick.
 
-    .venv/bin/python benchmarks/tick_bench.py [--ticks 20000]
+    .venv/bin/python benchmarks/tick_bench.py [--ticks 20000] [--quick]
+
+``--quick``: 2000 ticks; the exit code does not judge the target (it is 0 here anyway).
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from app.cli.bench import QUICK_NOTE, add_quick_argument, apply_quick
 from controller.commands import Mode, SetMode
 from controller.config import ControllerConfig
 from controller.params import VSystemParams
@@ -71,7 +74,9 @@ def time_calls(fn: Callable[[TickInputs], object], inputs: list[TickInputs]) -> 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--ticks", type=int, default=20000)
+    add_quick_argument(parser, ticks=2000)
     args = parser.parse_args(argv)
+    quick = apply_quick(args)
     table = GapSpeedTable.from_model(VSystemParams())
     controller = FeederController(ControllerConfig(), table, FlexChain(FlexChainConfig()))
     inputs = make_inputs(args.ticks)
@@ -90,6 +95,8 @@ def main(argv: list[str] | None = None) -> int:
         f"baseline (harness, trivial call): p50 {b50:.4f} ms, p99 {b99:.4f} ms; "
         f"tick/baseline p50 = {p50 / b50:.0f}x, p99 = {p99 / b99:.0f}x"
     )
+    if quick:
+        print(QUICK_NOTE)
     return 0
 
 

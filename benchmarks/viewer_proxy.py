@@ -7,7 +7,9 @@ directly, (c) the same number through the console's proxy (viewer token). Report
 bytes and websocket messages per second per client, and the loop's tick-interval jitter
 (|interval - period| between published ticks, p99 and max) as a ratio to phase (a).
 
-    .venv/bin/python benchmarks/viewer_proxy.py [--seconds 10] [--viewers 3] [--json]
+    .venv/bin/python benchmarks/viewer_proxy.py [--seconds 10] [--viewers 3] [--json] [--quick]
+
+``--quick``: 2 s per phase (all three phases); nothing is judged (the exit code is 0 anyway).
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from app.api.main import create_app
 from app.api.settings import Settings
+from app.cli.bench import QUICK_NOTE, add_quick_argument, apply_quick
 
 VIEWER = "benchmark-viewer-token-0123456789abcdef"
 OPERATOR = "benchmark-operator-token-0123456789abcdef"
@@ -86,7 +89,9 @@ def main() -> int:
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--viewers", type=int, default=3)
     parser.add_argument("--json", action="store_true")
+    add_quick_argument(parser, seconds=2.0)
     args = parser.parse_args()
+    quick = apply_quick(args)
     data = Path(tempfile.mkdtemp(prefix="viewer-proxy-"))
     settings = Settings(
         port=_free_port(),
@@ -174,6 +179,8 @@ def main() -> int:
                 f"{r['msgs_s_per_viewer']:7.1f} {r['jitter_p99_ms']:7.2f} "
                 f"{r['jitter_max_ms']:7.2f} {r['jitter_p99_ratio']:5.2f}"
             )
+    if quick:
+        print(QUICK_NOTE, file=sys.stderr if args.json else sys.stdout)
     return 0
 
 

@@ -13,9 +13,11 @@ of the tick's compute time); `rt jit99` is the runtime's own LoopStats (lateness
 wake-up, p99 over its sliding window) and `rt cmp99` its tick compute time p99.
 
     .venv/bin/python benchmarks/ws_latency.py [--seconds 10] [--clients 0 1 10 50] [--ack] [--json]
+        [--quick]
 
 0 clients is the baseline: the same console with nobody watching (the loop's own jitter on
-this machine).
+this machine). ``--quick``: 2 s per case (every client count); the targets line is printed but
+not judged (the exit code is 0 anyway).
 """
 
 from __future__ import annotations
@@ -40,9 +42,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from app.api.main import create_app
 from app.api.settings import Settings
+from app.cli.bench import QUICK_NOTE, add_quick_argument, apply_quick
 
-VIEWER = "benchmark-viewer-token"
-OPERATOR = "benchmark-operator-token"
+# the console refuses tokens shorter than 32 characters (128 bits)
+VIEWER = "benchmark-viewer-token-0123456789abcdef"
+OPERATOR = "benchmark-operator-token-0123456789abcdef"
 
 
 def _free_port() -> int:
@@ -189,10 +193,14 @@ def main() -> int:
     ap.add_argument("--ack", action="store_true", help="clients use ?ack=1 flow control")
     ap.add_argument("--spin-ms", type=float, default=0.0, help="settings.loop_spin_s in ms")
     ap.add_argument("--json", action="store_true")
+    add_quick_argument(ap, seconds=2.0)
     args = ap.parse_args()
+    quick = apply_quick(args)
     rows = [run_case(n, args.seconds, args.ack, spin_s=args.spin_ms / 1000) for n in args.clients]
     if args.json:
         print(json.dumps(rows, indent=2))
+        if quick:
+            print(QUICK_NOTE, file=sys.stderr)
         return 0
     print(
         f"{'clients':>7} {'lat p50':>8} {'lat p99':>8} {'lat max':>8} {'deliv min':>9} "
@@ -218,6 +226,8 @@ def main() -> int:
         "targets (latency p99 < 20 ms, >= 95 % delivered, runtime jitter p99 < 2 ms):",
         "met" if ok else "NOT met",
     )
+    if quick:
+        print(QUICK_NOTE)
     return 0
 
 

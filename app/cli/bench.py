@@ -7,6 +7,12 @@
   loop measured in the same run.
 
 Exit code 0 when every target was met, 1 when one was missed, 2 for a bad option.
+
+``--quick`` (both targets, and every script in benchmarks/, through :func:`add_quick_argument`
+and :func:`apply_quick`): the same phases and cases, short, and an exit code that does not
+judge targets (a short run's figures are not a measurement of the target): 0 when the
+benchmark completed, whatever its figures; a crash still exits non-zero. An option given a
+value other than its default keeps it (``--quick --duration 5``).
 """
 
 from __future__ import annotations
@@ -19,6 +25,36 @@ from app.cli.common import UsageError, add_command
 HELP = "performance benchmarks: plant real-time factor, loop jitter"
 PLANT_HELP = "simulated plant: real-time factor, startup, peak memory (issue 3)"
 LOOP_HELP = "runtime loop period jitter with the plant"
+QUICK_NOTE = "quick mode: a short run, so targets are not judged (exit code 0 whatever the figures)"
+
+
+def add_quick_argument(parser: argparse.ArgumentParser, **short: Any) -> None:
+    """Add ``--quick``; ``short`` maps option names (dests) to the values it gives the options
+    left at their defaults. Call it after those options are added."""
+    shown = " ".join(f"--{name.replace('_', '-')} {value}" for name, value in short.items())
+    parser.add_argument(
+        "--quick",
+        action="store_true",
+        help=f"short run ({shown or 'same settings'}): every phase once; the exit code does "
+        "not judge targets",
+    )
+    parser.set_defaults(quick_short={k: (parser.get_default(k), v) for k, v in short.items()})
+
+
+def apply_quick(args: argparse.Namespace) -> bool:
+    """With ``--quick``, give the options left at their defaults their short values; returns
+    whether the run is quick."""
+    if not getattr(args, "quick", False):
+        return False
+    for name, (default, value) in getattr(args, "quick_short", {}).items():
+        if getattr(args, name) == default:
+            setattr(args, name, value)
+    return True
+
+
+def exit_code(targets_met: bool, quick: bool) -> int:
+    """0 when every target was met, 1 when one was missed; always 0 for a quick run."""
+    return 0 if quick or targets_met else 1
 
 
 def add_parser(subparsers: Any) -> None:
@@ -39,13 +75,13 @@ def plant_add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-cold", action="store_true", help="skip the cold-cache startup")
     parser.add_argument("--vehicle", choices=("auto", "rov", "kinematic"), default="auto")
     parser.add_argument("--json", action="store_true", help="print the results as JSON")
+    add_quick_argument(parser, duration=2.0, repeats=1)
 
 
 def plant_run(args: argparse.Namespace) -> int:
-    import json
-
     from app.evaluation.bench_plant import bench_plant, targets_met
 
+    quick = apply_quick(args)
     if not 0.0 < args.duration <= 3600.0:
         raise UsageError(f"--duration: must be in (0, 3600] s, got {args.duration}")
     if not 1 <= args.repeats <= 100:
@@ -58,9 +94,7 @@ def plant_run(args: argparse.Namespace) -> int:
         vehicle=args.vehicle,
         out=lines.append if args.json else print,
     )
-    if args.json:
-        print(json.dumps(res, indent=2, sort_keys=True))
-    return 0 if targets_met(res) else 1
+    return _report(res, targets_met(res), quick, args.json)
 
 
 # ------------------------------------------------------------------------------------------
@@ -84,13 +118,13 @@ def loop_add_arguments(parser: argparse.ArgumentParser) -> None:
         help="run under SCHED_FIFO at this priority (needs CAP_SYS_NICE; 0: default)",
     )
     parser.add_argument("--json", action="store_true", help="print the results as JSON")
+    add_quick_argument(parser, duration=2.0)
 
 
 def loop_run(args: argparse.Namespace) -> int:
-    import json
-
     from app.evaluation.bench_loop import bench_loop, targets_met
 
+    quick = apply_quick(args)
     if not args.duration > 0.0:
         raise UsageError(f"--duration: must be > 0, got {args.duration}")
     if any(not 0.0 < r <= 1000.0 for r in args.rates):
@@ -107,6 +141,17 @@ def loop_run(args: argparse.Namespace) -> int:
         rt_priority=args.rt_priority,
         out=lines.append if args.json else print,
     )
-    if args.json:
+    return _report(res, targets_met(res), quick, args.json)
+
+
+def _report(res: dict[str, Any], met: bool, quick: bool, as_json: bool) -> int:
+    import json
+    import sys
+
+    if quick:
+        res["quick"] = True
+    if as_json:
         print(json.dumps(res, indent=2, sort_keys=True))
-    return 0 if targets_met(res) else 1
+    if quick:  # on stderr with --json: stdout is one JSON document
+        print(QUICK_NOTE, file=sys.stderr if as_json else sys.stdout)
+    return exit_code(met, quick)
