@@ -1,10 +1,27 @@
 #!/usr/bin/env bash
-# Install everything (idempotent), then lint, type-check and run the whole test suite.
+# Install exactly the lock (idempotent), then lint, type-check and run the tests.
+#
+#   bash scripts/test.sh          everything: CI's command (the system packages the real-part
+#                                 tests need, then ruff, mypy, every test)
+#   bash scripts/test.sh --fast   the developer's inner loop: ruff, mypy and every test that
+#                                 needs no browser, device emulator, simavr, MAVProxy or wheel
+#                                 build (tests/conftest.py, NEEDS); a few minutes
+#
+# Further arguments go to pytest (bash scripts/test.sh --fast tests/unit -x).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/system-deps.sh
+fast=0
+if [ "${1:-}" = "--fast" ]; then
+    fast=1
+    shift
+fi
+[ "$fast" = 1 ] || bash scripts/system-deps.sh
 bash scripts/bootstrap.sh
 .venv/bin/ruff check .
 .venv/bin/ruff format --check .
 .venv/bin/mypy
+if [ "$fast" = 1 ]; then
+    tier=$(.venv/bin/python -c 'from tests.conftest import FAST_TIER; print(FAST_TIER)')
+    exec .venv/bin/python -m pytest -m "$tier" "$@"
+fi
 .venv/bin/python -m pytest "$@"
