@@ -32,6 +32,7 @@ NEEDS = {
     "tests/hardware/test_emulate_cli.py": "emulator",
     "tests/hardware/test_feeder_config.py": "emulator",
     "tests/hardware/test_feeder_link.py": "emulator",
+    "tests/hardware/test_feeder_integrity_link.py": "emulator",
     "tests/hardware/test_flex_serial.py": "emulator",
     "tests/hardware/test_usv_e2e.py": "emulator",
     "tests/api/test_serve_hardware.py": "emulator",
