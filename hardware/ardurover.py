@@ -32,41 +32,38 @@ the target; the I/O thread sends a changed target at once (at most every
 (renewed by ``command()`` within ``command_timeout_s``). Nothing is sent while the boat is not
 in GUIDED, its heartbeat or position is stale, or the target has grown farther than
 ``max_target_distance_m`` from it. A ``hold`` target is the boat's position when the hold began.
+
+The link (its thread, UDP datagrams, the source lock, signing) is
+:class:`hardware.mavlink.MavlinkLink`'s; this driver supplies the boat's message handlers and
+what it sends.
 """
 
 from __future__ import annotations
 
-import contextlib
 import math
-import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 from controller.signals import UsvTarget, UsvTelemetry
-from hardware.ardusub import (
-    GCS_SYSTEM_ID,
-    MAV_AUTOPILOT_INVALID,
-    MAV_COMP_ID_WINCH,
-    MAV_STATE_ACTIVE,
-    MAV_TYPE_WINCH,
-    MavlinkLinkThread,
-    check_signing_key,
-    load_mavutil,
-    validate_url,
-)
 from hardware.geo import (
     MAX_RANGE_M,
     check_origin,
     global_from_local,
     local_from_global,
 )
-from hardware.interfaces import LinkState, LinkStatus
+from hardware.mavlink import (
+    GCS_SYSTEM_ID,
+    MAV_AUTOPILOT_ARDUPILOTMEGA,
+    MAV_AUTOPILOT_INVALID,
+    MAV_COMP_ID_WINCH,
+    MavlinkLink,
+    check_signing_key,
+    validate_url,
+)
 
 MAV_TYPE_SURFACE_BOAT = 11
-MAV_AUTOPILOT_ARDUPILOTMEGA = 3
-MAV_MODE_FLAG_SAFETY_ARMED = 128
 MAV_FRAME_GLOBAL_RELATIVE_ALT_INT = 6
 # POSITION_TARGET_TYPEMASK: bits set = ignored. x, y used; z, velocity, acceleration, yaw and
 # yaw rate ignored (ArduPilot's Rover guided-mode docs, "Use Position": 3580)
@@ -110,7 +107,7 @@ class _Fix:
     heading_rad: float
 
 
-class ArduRoverUsv(MavlinkLinkThread):
+class ArduRoverUsv(MavlinkLink):
     """The USV as seen over MAVLink; implements :class:`hardware.interfaces.UsvDriver`."""
 
     def __init__(
@@ -167,32 +164,24 @@ class ArduRoverUsv(MavlinkLinkThread):
                 f"max_target_distance_m={max_target_distance_m:g}: at most {MAX_RANGE_M:g} m "
                 "(the local flat-earth frame)"
             )
-        self.url = url
+        super().__init__(
+            url,
+            source_component=source_component,
+            heartbeat_timeout_s=float(heartbeat_timeout_s),
+            signing_key=signing_key,
+            clock=clock,
+            waiting_for=f"the boat's heartbeat (system {system_id}, SURFACE_BOAT, ArduPilot)",
+            thread_name="ardurover-io",
+        )
         self.system_id = system_id
         self.component_id = component_id
-        self.source_component = source_component
         self.max_target_distance_m = float(max_target_distance_m)
-        self.heartbeat_timeout_s = float(heartbeat_timeout_s)
         self.position_timeout_s = float(position_timeout_s)
         self.max_speed_m_s = float(max_speed_m_s)
         self.resend_period_s = 1.0 / resend_hz
         self.command_timeout_s = float(command_timeout_s)
         self.home_wait_s = float(home_wait_s)
-        self._signing_key = signing_key  # never logged, never in a status or repr
-        self.clock = clock
-        self._lock = threading.Lock()
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
-        self._conn: Any = None
-        self._mavutil: Any = None
-        self._state = LinkState.CLOSED
-        self._detail = ""
-        # the boat and the link (UDP source address; SINGLE_LINK on serial/TCP) its heartbeat
-        # was detected on; packets from other links are ignored until the boat is lost
-        self._boat_link: object | None = None
-        self._last_heartbeat_s: float | None = None
         self.custom_mode: int | None = None
-        self.armed = False
         # the local frame
         self._origin: tuple[float, float] | None = origin
         self.origin_source = "config" if origin is not None else ""
@@ -210,46 +199,18 @@ class ArduRoverUsv(MavlinkLinkThread):
         self._last_sent: tuple[float, float] | None = None
         self._last_sent_s = -math.inf
         self.blocked = "no target"  # why no target is being sent (status detail)
-        self._last_own_heartbeat_s = -math.inf
         self._last_stream_request_s = -math.inf
-        self._boot_s = clock()
-        self.messages_ok = 0
         self.targets_sent = 0
-        self.rejected: dict[str, int] = {}
         self.refused: dict[str, int] = {}  # targets not sent (too far when the time came)
         self.ignored_vehicles: set[tuple[int, int, int]] = set()  # (system, component, type)
-        self.reconnects = 0
-        self.relocks = 0
         self.relocations = 0  # position jumps believed after JUMP_CONFIRM agreeing fixes
 
-    # --- UsvDriver
-
-    def open(self) -> None:
-        if self._thread is not None:
-            return
-        self._mavutil = load_mavutil()
-        self._stop.clear()
-        with self._lock:
-            self._state = LinkState.CONNECTING
-            signed = " (signed with the rig's key)" if self._signing_key is not None else ""
-            self._detail = (
-                f"waiting for the boat's heartbeat (system {self.system_id}, SURFACE_BOAT, "
-                f"ArduPilot) on {self.url}{signed}"
-            )
-        self._thread = threading.Thread(target=self._run, name="ardurover-io", daemon=True)
-        self._thread.start()
+    # --- UsvDriver (open and status are MavlinkLink's)
 
     def close(self) -> None:
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join(timeout=2.0)
-            self._thread = None
-        conn, self._conn = self._conn, None
-        if conn is not None:
-            with contextlib.suppress(Exception):
-                conn.close()
+        """Close the link and forget the target (a reopened link commands nothing)."""
+        super().close()
         with self._lock:
-            self._state = LinkState.CLOSED
             self._target = None
 
     def read(self) -> UsvTelemetry | None:
@@ -321,35 +282,12 @@ class ArduRoverUsv(MavlinkLinkThread):
             self._target_t_s = now
             self._hold_point = None
 
-    def status(self) -> LinkStatus:
-        now = self.clock()
-        with self._lock:
-            state = self._state
-            if state == LinkState.OPEN and not self._link_ok(now):
-                state = LinkState.LOST
-            detail = self._detail
-            if self.custom_mode is not None:
-                mode = ROVER_MODES.get(self.custom_mode, f"mode{self.custom_mode}")
-                detail = f"{detail}; mode {mode}{' armed' if self.armed else ''}"
-            if self._origin is not None:
-                lat0, lon0 = self._origin
-                detail = f"{detail}; origin {lat0:.7f},{lon0:.7f} ({self.origin_source})"
-            if self._target is not None:
-                detail = f"{detail}; target: {self.blocked}"
-            return LinkStatus(
-                state=state,
-                detail=detail,
-                frames_ok=self.messages_ok,
-                frames_bad=sum(self.rejected.values()),
-                reconnects=self.reconnects,
-            )
-
     # --- extra views (tests, console)
 
     @property
     def detected(self) -> bool:
         with self._lock:
-            return self._boat_link is not None
+            return self._locked_link is not None
 
     def origin_now(self) -> tuple[float, float] | None:
         """:attr:`origin` as a callable, for the ROV's driver (the same local frame)."""
@@ -368,52 +306,53 @@ class ArduRoverUsv(MavlinkLinkThread):
 
     # --- state (under the lock)
 
-    def _link_ok(self, now: float) -> bool:
-        hb = self._last_heartbeat_s
-        return hb is not None and now - hb <= self.heartbeat_timeout_s
-
     def _fresh_position(self, now: float) -> tuple[float, float] | None:
         fix = self._fix
         if fix is None or now - fix.t_s > self.position_timeout_s:
             return None
         return fix.north_m, fix.east_m
 
-    def _reject(self, what: str) -> None:
-        self.rejected[what] = self.rejected.get(what, 0) + 1
+    # --- MavlinkLink: the link's calls (the receive thread)
 
-    # --- I/O thread
-
-    def _link_source_system(self) -> int:
+    def _source_system(self) -> int:
         return self.system_id  # a component of the boat's own system
 
-    def _on_message(self, msg: Any, link: object, now: float) -> None:
-        mtype = msg.get_type()
-        if mtype == "BAD_DATA":
-            reason = str(getattr(msg, "reason", ""))
-            with self._lock:
-                self._reject("signature" if "signature" in reason.lower() else "bad_data")
+    def _status_detail(self, detail: str) -> str:
+        if self.custom_mode is not None:
+            mode = ROVER_MODES.get(self.custom_mode, f"mode{self.custom_mode}")
+            detail = f"{detail}; mode {mode}{' armed' if self.armed else ''}"
+        if self._origin is not None:
+            lat0, lon0 = self._origin
+            detail = f"{detail}; origin {lat0:.7f},{lon0:.7f} ({self.origin_source})"
+        if self._target is not None:
+            detail = f"{detail}; target: {self.blocked}"
+        return detail
+
+    def _handle_message(
+        self, mtype: str, msg: Any, src: tuple[int, int], link: object, now: float
+    ) -> None:
+        """Only the boat's autopilot is heard, and only on its link once its heartbeat was
+        detected (a packet from it on another link is counted and ignored)."""
+        if mtype == "HEARTBEAT":
+            self._on_heartbeat(msg, src, link, now)
             return
-        src = (msg.get_srcSystem(), msg.get_srcComponent())
-        with self._lock:
-            if mtype == "HEARTBEAT":
-                self._on_heartbeat(msg, src, link, now)
-                return
-            if src != (self.system_id, self.component_id):
-                return  # another vehicle, a GCS, or another component of the boat
-            if self._boat_link is None or link != self._boat_link:
-                if self._boat_link is not None:
-                    self._reject("foreign_link")
-                return  # nothing from the boat is believed before its heartbeat on this link
-            if mtype == "GLOBAL_POSITION_INT":
-                self._on_global_position(msg, now)
-            elif mtype == "HOME_POSITION":
-                self._on_home(msg)
-            elif mtype == "ATTITUDE":
-                yaw = _finite(msg.yaw)
-                if yaw is None or abs(yaw) > 2 * math.pi:
-                    self._reject("attitude.yaw")
-                else:
-                    self._yaw = (now, math.remainder(yaw, 2 * math.pi))
+        if src != (self.system_id, self.component_id):
+            return  # another vehicle, a GCS, or another component of the boat
+        if self._locked_link is None:
+            return  # nothing from the boat is believed before its heartbeat
+        if self._foreign_link(link):
+            self._reject("foreign_link")
+            return
+        if mtype == "GLOBAL_POSITION_INT":
+            self._on_global_position(msg, now)
+        elif mtype == "HOME_POSITION":
+            self._on_home(msg)
+        elif mtype == "ATTITUDE":
+            yaw = _finite(msg.yaw)
+            if yaw is None or abs(yaw) > 2 * math.pi:
+                self._reject("attitude.yaw")
+            else:
+                self._yaw = (now, math.remainder(yaw, 2 * math.pi))
 
     def _on_heartbeat(self, msg: Any, src: tuple[int, int], link: object, now: float) -> None:
         is_boat = (
@@ -427,26 +366,15 @@ class ArduRoverUsv(MavlinkLinkThread):
             elif msg.autopilot != MAV_AUTOPILOT_INVALID and len(self.ignored_vehicles) < 64:
                 self.ignored_vehicles.add((src[0], src[1], int(msg.type)))
             return
-        if self._boat_link is not None and link != self._boat_link:
+        if self._foreign_link(link):
             if self._link_ok(now):
                 self._reject("foreign_link")
                 return
-            self.relocks += 1  # the boat is back on another link after being lost: follow it
-            self._boat_link = None
-        if self._boat_link is None:
-            self._boat_link = link
-            where = f" from {link[0]}:{link[1]}" if isinstance(link, tuple) else ""
-            signed = "; MAVLink 2 signed" if self._signing_key is not None else ""
-            self._detail = f"boat {self.system_id}/{self.component_id} on {self.url}{where}{signed}"
+            self._unlock()  # the boat is back on another link after being lost: follow it
+        if self._locked_link is None:
+            self._lock_to(link, f"boat {self.system_id}/{self.component_id}")
             self._last_stream_request_s = -math.inf  # ask for its streams at once
-            conn = self._conn
-            if isinstance(link, tuple) and conn is not None and getattr(conn, "udp_server", False):
-                conn.clients = {link}  # pymavlink's UDP server: send to the boat only
-                conn.clients_last_alive = {link: time.time()}
-        self._last_heartbeat_s = now
-        self._state = LinkState.OPEN
-        self.messages_ok += 1
-        self.armed = bool(msg.base_mode & MAV_MODE_FLAG_SAFETY_ARMED)
+        self._vehicle_alive(msg, now)
         self.custom_mode = int(msg.custom_mode)
 
     def _on_home(self, msg: Any) -> None:
@@ -531,13 +459,11 @@ class ArduRoverUsv(MavlinkLinkThread):
 
     def _send_periodic(self, conn: Any, now: float) -> None:
         mav = conn.mav
-        if now - self._last_own_heartbeat_s >= 1.0:
-            self._last_own_heartbeat_s = now
-            mav.heartbeat_send(MAV_TYPE_WINCH, MAV_AUTOPILOT_INVALID, 0, 0, MAV_STATE_ACTIVE)
+        self._send_own_heartbeat(mav, now)
         with self._lock:
             request = self._stream_request_due(now)
             goal = self._due_target(now)
-        boot_ms = int((now - self._boot_s) * 1000.0) & 0xFFFFFFFF
+        boot_ms = self._boot_ms(now)
         if request is not None:
             want_position, want_home = request
             if want_position:
@@ -597,7 +523,7 @@ class ArduRoverUsv(MavlinkLinkThread):
     def _stream_request_due(self, now: float) -> tuple[bool, bool] | None:
         """Ask the detected boat for GLOBAL_POSITION_INT (and HOME_POSITION while no origin)
         every few seconds while its position is missing or stale (under the lock)."""
-        if self._boat_link is None or not self._link_ok(now):
+        if self._locked_link is None or not self._link_ok(now):
             return None
         if now - self._last_stream_request_s < STREAM_REQUEST_PERIOD_S:
             return None

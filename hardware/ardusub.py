@@ -21,7 +21,8 @@ Published, as a component of the detected vehicle (its system id, component 169)
 ``WINCH_STATUS`` (line length m, speed m/s payout positive, tension **kg**, the feeder board's
 voltage and current, status flags from the feeder's state: :func:`winch_status_flags`) and
 ``NAMED_VALUE_FLOAT`` ``GAP`` and ``TLEN`` (:data:`NAMED_VALUES`), plus the winch HEARTBEAT at
-1 Hz. pymavlink is imported lazily in open().
+1 Hz. The link itself (its thread, UDP datagrams, the source lock, signing) is
+:class:`hardware.mavlink.MavlinkLink`'s; pymavlink is imported lazily when it opens.
 
 The vehicle is believed only on the link (UDP source address) its heartbeat was detected on,
 until it is lost; with a ``signing_key`` only MAVLink 2 packets signed with it are believed and
@@ -30,13 +31,7 @@ everything sent is signed (docs/feeder-protocol.md, "The vehicle link").
 
 from __future__ import annotations
 
-import contextlib
-import errno
 import math
-import os
-import select
-import string
-import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -44,16 +39,21 @@ from typing import Any
 
 from controller.signals import FlexSample, SpeedSource, TetherStatus, VehicleTelemetry
 from hardware.geo import MAX_RANGE_M, local_from_global
-from hardware.interfaces import LinkState, LinkStatus
+from hardware.interfaces import LinkStatus
+from hardware.mavlink import (
+    MAV_AUTOPILOT_INVALID,
+    MAV_COMP_ID_WINCH,
+    MAV_STATE_ACTIVE,
+    MAV_STATE_CRITICAL,
+    MAV_TYPE_GCS,
+    MAV_TYPE_WINCH,
+    MavlinkLink,
+    check_signing_key,
+)
+from hardware.mavlink import (
+    validate_url as validate_url,  # re-exported: app/cli/emulate.py imports it from here
+)
 
-MAV_COMP_ID_WINCH = 169
-MAV_TYPE_WINCH = 42
-MAV_TYPE_GCS = 6
-MAV_AUTOPILOT_INVALID = 8
-MAV_MODE_FLAG_SAFETY_ARMED = 128
-MAV_STATE_ACTIVE = 4
-MAV_STATE_CRITICAL = 5
-GCS_SYSTEM_ID = 255  # ArduSub SYSID_MYGCS default
 # EKF_STATUS_FLAGS: the estimator has an absolute horizontal position (a DVL/USBL/GPS fix)
 EKF_POS_HORIZ_ABS = 16
 # MAV_WINCH_STATUS_FLAG (MAVLink common.xml; pymavlink's dialect may stop at 8). There is no
@@ -87,91 +87,10 @@ SUB_MODES = {
 FLEX_NAME = "FLEX"
 
 
-def load_mavutil() -> Any:
-    """Import pymavlink's mavutil with MAVLink 2 and the ardupilotmega dialect (WINCH_STATUS is
-    a MAVLink-2-only message id)."""
-    os.environ.setdefault("MAVLINK20", "1")
-    from pymavlink import mavutil
-
-    if getattr(mavutil.mavlink, "WIRE_PROTOCOL_VERSION", "1.0") != "2.0" or not hasattr(
-        mavutil.mavlink, "MAVLink_winch_status_message"
-    ):
-        os.environ["MAVLINK20"] = "1"
-        mavutil.set_dialect("ardupilotmega")
-    return mavutil
-
-
-def normalise_url(url: str) -> str:
-    """``serial:/dev/ttyACM0:115200`` -> ``/dev/ttyACM0`` (baud returned separately by
-    :func:`serial_baud`); every other pymavlink URL passes unchanged."""
-    if url.startswith("serial:"):
-        rest = url[len("serial:") :]
-        head, _, tail = rest.rpartition(":")
-        return head if head and tail.isdigit() else rest
-    return url
-
-
-def serial_baud(url: str, default: int = 115200) -> int:
-    if url.startswith("serial:"):
-        _, _, tail = url.rpartition(":")
-        if tail.isdigit():
-            return int(tail)
-    return default
-
-
-URL_PREFIXES = ("udpin:", "udpout:", "udp:", "tcp:", "tcpin:", "serial:", "/dev/")
-
-
-def validate_url(url: str) -> str:
-    if not url.startswith(URL_PREFIXES):
-        raise ValueError(
-            f"mavlink url {url!r}: expected udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT, "
-            "serial:/dev/ttyX:BAUD or /dev/ttyX"
-        )
-    if url.startswith(("udpin:", "udpout:", "udp:", "tcp:", "tcpin:")):
-        host_port = url.split(":", 1)[1]
-        host, _, port = host_port.rpartition(":")
-        if not host or not port.isdigit() or not 0 < int(port) < 65536:
-            raise ValueError(f"mavlink url {url!r}: needs HOST:PORT with a port in 1..65535")
-    return url
-
-
-SINGLE_LINK = "link"  # serial and TCP: one peer, one link
-SIGNING_KEY_BYTES = 32  # MAVLink 2 signing secret (SETUP_SIGNING.secret_key)
-
-
-def check_signing_key(key: bytes | None) -> None:
-    """A MAVLink 2 signing key is 32 bytes (the message never echoes the key)."""
-    if key is not None and (not isinstance(key, bytes) or len(key) != SIGNING_KEY_BYTES):
-        n = len(key) if isinstance(key, bytes) else type(key).__name__
-        raise ValueError(f"signing key: must be {SIGNING_KEY_BYTES} bytes, got {n}")
-
-
-def parse_signing_key(text: str) -> bytes:
-    """64 hexadecimal digits (surrounding whitespace ignored) -> the 32-byte key; the error
-    never repeats the text (it may be a secret with a typo)."""
-    digits = text.strip()
-    all_hex = set(digits) <= set(string.hexdigits)
-    if len(digits) != 2 * SIGNING_KEY_BYTES or not all_hex:
-        raise ValueError(
-            f"must be {2 * SIGNING_KEY_BYTES} hexadecimal digits ({SIGNING_KEY_BYTES} bytes), "
-            f"got {len(digits)} characters{'' if all_hex else ', not all hexadecimal'}"
-        )
-    return bytes.fromhex(digits)
-
-
 def _is_autopilot(msg: Any) -> bool:
     return bool(
         msg.type not in (MAV_TYPE_GCS, MAV_TYPE_WINCH) and msg.autopilot != MAV_AUTOPILOT_INVALID
     )
-
-
-def _reset_parser(mav: Any) -> None:
-    """Empty pymavlink's parser buffer (its state as after construction)."""
-    mav.buf = bytearray()
-    mav.buf_index = 0
-    mav.expected_length = 8  # HEADER_LEN_V1 + 2, pymavlink's initial value
-    mav.have_prefix_error = False
 
 
 @dataclass(frozen=True, slots=True)
@@ -180,130 +99,7 @@ class _Stamped:
     value: float
 
 
-class MavlinkLinkThread:
-    """The link thread both MAVLink drivers share (this one for the ROV, hardware/ardurover.py
-    for the USV): connect with back-off, signing when a key is set, receive each UDP datagram
-    on its own tagged with its source, dispatch to ``_on_message``, call ``_send_periodic``,
-    reconnect on a dead link. The driver supplies the attributes used here and those hooks."""
-
-    url: str
-    source_component: int
-    reconnects: int
-    clock: Callable[[], float]
-    _mavutil: Any
-    _lock: threading.Lock
-    _stop: threading.Event
-    _conn: Any
-    _state: LinkState
-    _detail: str
-    _signing_key: bytes | None
-
-    def _link_source_system(self) -> int:
-        """The system id tetherctl's packets carry (a component of the vehicle's system)."""
-        raise NotImplementedError
-
-    def _on_message(self, msg: Any, link: object, now: float) -> None:
-        raise NotImplementedError
-
-    def _send_periodic(self, conn: Any, now: float) -> None:
-        raise NotImplementedError
-
-    def _reject(self, what: str) -> None:
-        raise NotImplementedError
-
-    def _connect(self) -> bool:
-        mavutil = self._mavutil
-        device = normalise_url(self.url)
-        try:
-            conn = mavutil.mavlink_connection(
-                device,
-                baud=serial_baud(self.url),
-                source_system=self._link_source_system(),
-                source_component=self.source_component,
-                dialect="ardupilotmega",
-                autoreconnect=True,
-            )
-        except Exception as exc:
-            with self._lock:
-                self._detail = f"cannot open {self.url}: {exc}"
-                if self._state == LinkState.OPEN:
-                    self._state = LinkState.LOST
-            return False
-        conn.mav.robust_parsing = True
-        if self._signing_key is not None:
-            # MAVLink 2 signing: every packet sent is signed, every packet received must be
-            # signed with the key (no unsigned callback: nothing unsigned is accepted); the
-            # timestamp starts at the wall clock, as the MAVLink spec and MAVProxy do
-            conn.setup_signing(self._signing_key, sign_outgoing=True, allow_unsigned_callback=None)
-        self._conn = conn
-        return True
-
-    def _run(self) -> None:
-        backoff = 0.1
-        while not self._stop.is_set():
-            if self._conn is None:
-                if not self._connect():
-                    self._stop.wait(backoff)
-                    backoff = min(2.0, backoff * 2)
-                    continue
-                backoff = 0.1
-            conn = self._conn
-            try:
-                for msg, link in self._receive(conn):
-                    self._on_message(msg, link, self.clock())
-                self._send_periodic(conn, self.clock())
-            except Exception as exc:  # the link died under us (serial unplugged, TCP reset)
-                with self._lock:
-                    self._state = LinkState.LOST
-                    self._detail = f"link error: {exc}"
-                    self.reconnects += 1
-                with contextlib.suppress(Exception):
-                    conn.close()
-                self._conn = None
-                self._stop.wait(backoff)
-
-    def _receive(self, conn: Any) -> list[tuple[Any, object]]:
-        """The messages that arrived within about 20 ms, each with the link it came on."""
-        if isinstance(conn, self._mavutil.mavudp):
-            return self._receive_udp(conn)
-        out: list[tuple[Any, object]] = []
-        msg = conn.recv_match(blocking=True, timeout=0.02)
-        while msg is not None:
-            out.append((msg, SINGLE_LINK))
-            msg = conn.recv_match(blocking=False)
-        return out
-
-    def _receive_udp(self, conn: Any) -> list[tuple[Any, object]]:
-        """Every datagram parsed on its own and tagged with its source address.
-
-        pymavlink's ``recv_match`` keeps one parser buffer across datagrams and forgets
-        where each came from, so a message could not be told from its source; here the parser
-        starts empty for each datagram (a partial message is never completed by another
-        sender's bytes)."""
-        out: list[tuple[Any, object]] = []
-        sock = conn.port
-        ready, _, _ = select.select([sock], [], [], 0.02)
-        if not ready:
-            return out
-        mav = conn.mav
-        for _ in range(256):  # bounded: the periodic sends must not starve
-            try:
-                data, addr = sock.recvfrom(65535)
-            except OSError as exc:
-                if exc.errno in (errno.EAGAIN, errno.EWOULDBLOCK, errno.ECONNREFUSED):
-                    break
-                raise
-            _reset_parser(mav)
-            for msg in mav.parse_buffer(data) or ():
-                out.append((msg, addr))
-            if mav.buf_len():
-                with self._lock:
-                    self._reject("partial_datagram")
-                _reset_parser(mav)
-        return out
-
-
-class ArduSubVehicle(MavlinkLinkThread):
+class ArduSubVehicle(MavlinkLink):
     """The ROV as seen over MAVLink; implements :class:`hardware.interfaces.VehicleDriver`."""
 
     def __init__(
@@ -345,14 +141,20 @@ class ArduSubVehicle(MavlinkLinkThread):
         ):
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{name}={value!r}: must be a finite positive number")
-        self.url = url
+        super().__init__(
+            url,
+            source_component=source_component,
+            heartbeat_timeout_s=heartbeat_timeout_s,
+            signing_key=signing_key,
+            clock=clock,
+            waiting_for="a vehicle heartbeat",
+            thread_name="ardusub-io",
+        )
         self.target_system = target_system
         self.target_component = target_component
         # None: the detected vehicle's system id (a component of that vehicle); nothing is
         # sent before the vehicle is detected
         self.source_system = source_system
-        self.source_component = source_component
-        self.heartbeat_timeout_s = heartbeat_timeout_s
         self.value_timeout_s = value_timeout_s
         self.full_thrust_speed_m_s = full_thrust_speed_m_s
         self.surface_pressure_hpa = surface_pressure_hpa
@@ -360,69 +162,24 @@ class ArduSubVehicle(MavlinkLinkThread):
         self.flex_adc_max = flex_adc_max
         self.servo_surge_weights = tuple(servo_surge_weights) if servo_surge_weights else None
         self.publish_period_s = 1.0 / publish_hz
-        self._signing_key = signing_key  # never logged, never in a status or repr
         # the (lat, lon) of the local frame's origin, or None while unknown (the USV driver's)
         self.origin = origin
-        self.clock = clock
-        self._lock = threading.Lock()
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
-        self._conn: Any = None
-        self._state = LinkState.CLOSED
-        self._detail = ""
         self._vehicle: tuple[int, int] | None = (
             (target_system, target_component)
             if target_system is not None and target_component is not None
             else None
         )
-        self._last_heartbeat_s: float | None = None
-        # the link (UDP source address; SINGLE_LINK on serial/TCP) the vehicle's heartbeat was
-        # detected on: every packet from another link is counted and ignored, and the lock
-        # moves only once the vehicle has been lost (no heartbeat for heartbeat_timeout_s)
-        self._vehicle_link: object | None = None
-        self.relocks = 0
         self._values: dict[str, _Stamped] = {}
         self._flex: FlexSample | None = None
         self._flex_seq = 0
         self._seq = 0
         self._t_s: float | None = None  # stamp of the newest telemetry message
-        self.armed = False
         self.mode = ""
-        self.messages_ok = 0
-        self.rejected: dict[str, int] = {}
-        self.reconnects = 0
         self._pending: TetherStatus | None = None
         self._last_publish_s = -math.inf
-        self._last_own_heartbeat_s = -math.inf
-        self._boot_s = clock()
         self.published = 0
 
-    # --- VehicleDriver
-
-    def open(self) -> None:
-        if self._thread is not None:
-            return
-        mavutil = load_mavutil()
-        self._mavutil = mavutil
-        self._stop.clear()
-        with self._lock:
-            self._state = LinkState.CONNECTING
-            signed = " (signed with the rig's key)" if self._signing_key is not None else ""
-            self._detail = f"waiting for a vehicle heartbeat on {self.url}{signed}"
-        self._thread = threading.Thread(target=self._run, name="ardusub-io", daemon=True)
-        self._thread.start()
-
-    def close(self) -> None:
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join(timeout=2.0)
-            self._thread = None
-        conn, self._conn = self._conn, None
-        if conn is not None:
-            with contextlib.suppress(Exception):
-                conn.close()
-        with self._lock:
-            self._state = LinkState.CLOSED
+    # --- VehicleDriver (open, close and status are MavlinkLink's)
 
     def read(self) -> VehicleTelemetry | None:
         now = self.clock()
@@ -440,23 +197,6 @@ class ArduSubVehicle(MavlinkLinkThread):
         with self._lock:
             self._pending = status
 
-    def status(self) -> LinkStatus:
-        now = self.clock()
-        with self._lock:
-            state = self._state
-            if state == LinkState.OPEN and not self._link_ok(now):
-                state = LinkState.LOST
-            detail = self._detail
-            if self.mode:
-                detail = f"{detail}; mode {self.mode}{' armed' if self.armed else ''}"
-            return LinkStatus(
-                state=state,
-                detail=detail,
-                frames_ok=self.messages_ok,
-                frames_bad=sum(self.rejected.values()),
-                reconnects=self.reconnects,
-            )
-
     @property
     def vehicle_id(self) -> tuple[int, int] | None:
         with self._lock:
@@ -469,10 +209,6 @@ class ArduSubVehicle(MavlinkLinkThread):
         if item is None or now - item.t_s > self.value_timeout_s:
             return None
         return item.value
-
-    def _link_ok(self, now: float) -> bool:
-        hb = self._last_heartbeat_s
-        return hb is not None and now - hb <= self.heartbeat_timeout_s
 
     def _surge_thrust(self, now: float) -> float | None:
         for key in ("thrust_manual", "thrust_rc", "thrust_servo"):
@@ -529,61 +265,45 @@ class ArduSubVehicle(MavlinkLinkThread):
             east_m=east,
         )
 
-    # --- I/O thread
+    # --- MavlinkLink: the link's calls (the receive thread)
 
-    def _link_source_system(self) -> int:
+    def _source_system(self) -> int:
         return self.source_system or 1  # replaced at detection when None
 
-    def _lock_link(self, link: object) -> None:
-        """Accept the vehicle's packets from ``link`` only (call under the lock)."""
-        self._vehicle_link = link
-        where = f" from {link[0]}:{link[1]}" if isinstance(link, tuple) else ""
-        assert self._vehicle is not None
-        signed = "; MAVLink 2 signed" if self._signing_key is not None else ""
-        self._detail = f"vehicle {self._vehicle[0]}/{self._vehicle[1]} on {self.url}{where}{signed}"
-        conn = self._conn
-        if isinstance(link, tuple) and conn is not None and getattr(conn, "udp_server", False):
-            # pymavlink's UDP server sends to every address it ever heard from: only the vehicle
-            conn.clients = {link}
-            conn.clients_last_alive = {link: time.time()}
+    def _status_detail(self, detail: str) -> str:
+        if self.mode:
+            detail = f"{detail}; mode {self.mode}{' armed' if self.armed else ''}"
+        return detail
 
-    def _reject(self, what: str) -> None:
-        self.rejected[what] = self.rejected.get(what, 0) + 1
-
-    def _on_message(self, msg: Any, link: object, now: float) -> None:
-        mtype = msg.get_type()
-        if mtype == "BAD_DATA":
-            reason = str(getattr(msg, "reason", ""))
-            with self._lock:
-                self._reject("signature" if "signature" in reason.lower() else "bad_data")
+    def _handle_message(
+        self, mtype: str, msg: Any, src: tuple[int, int], link: object, now: float
+    ) -> None:
+        """A packet from another link than the vehicle's is counted and ignored, unless it is
+        the vehicle's heartbeat after the vehicle was lost (the lock then follows it)."""
+        if self._foreign_link(link):
+            if not (mtype == "HEARTBEAT" and self._vehicle_lost_and_back(msg, src, now)):
+                self._reject("foreign_link")
+                return
+            self._unlock()  # the vehicle is back on another link: follow it
+            self._values.clear()
+            self._flex = None
+        if mtype == "HEARTBEAT":
+            self._on_heartbeat(msg, src, link, now)
             return
-        src = (msg.get_srcSystem(), msg.get_srcComponent())
-        with self._lock:
-            if self._vehicle_link is not None and link != self._vehicle_link:
-                if not (mtype == "HEARTBEAT" and self._vehicle_lost_and_back(msg, src, now)):
-                    self._reject("foreign_link")
-                    return
-                self.relocks += 1  # the vehicle is back on another link: follow it
-                self._values.clear()
-                self._flex = None
-                self._vehicle_link = None
-            if mtype == "HEARTBEAT":
-                self._on_heartbeat(msg, src, link, now)
-                return
-            if self._vehicle_link is None:
-                return  # nothing but heartbeats until the vehicle's link is known
-            if mtype == "MANUAL_CONTROL":  # sent *to* the vehicle by the pilot's station
-                self._on_manual_control(msg, now)
-                return
-            vehicle = self._vehicle
-            if vehicle is None or src[0] != vehicle[0]:
-                return  # not our vehicle's system
-            if mtype == "NAMED_VALUE_FLOAT":  # from any component of the vehicle (companion)
-                self._on_named_value(msg, now)
-                return
-            if src[1] != vehicle[1]:
-                return
-            self._on_autopilot(mtype, msg, now)
+        if self._locked_link is None:
+            return  # nothing but heartbeats until the vehicle's link is known
+        if mtype == "MANUAL_CONTROL":  # sent *to* the vehicle by the pilot's station
+            self._on_manual_control(msg, now)
+            return
+        vehicle = self._vehicle
+        if vehicle is None or src[0] != vehicle[0]:
+            return  # not our vehicle's system
+        if mtype == "NAMED_VALUE_FLOAT":  # from any component of the vehicle (companion)
+            self._on_named_value(msg, now)
+            return
+        if src[1] != vehicle[1]:
+            return
+        self._on_autopilot(mtype, msg, now)
 
     def _on_manual_control(self, msg: Any, now: float) -> None:
         vehicle = self._vehicle
@@ -608,12 +328,9 @@ class ArduSubVehicle(MavlinkLinkThread):
             self._vehicle = src  # the first autopilot seen (matching the configured target)
         if src != self._vehicle:
             return
-        if self._vehicle_link is None:
-            self._lock_link(link)
-        self._last_heartbeat_s = now
-        self._state = LinkState.OPEN
-        self.messages_ok += 1
-        self.armed = bool(msg.base_mode & MAV_MODE_FLAG_SAFETY_ARMED)
+        if self._locked_link is None:
+            self._lock_to(link, f"vehicle {src[0]}/{src[1]}")
+        self._vehicle_alive(msg, now)
         self.mode = SUB_MODES.get(msg.custom_mode, f"mode{msg.custom_mode}")
 
     def _set(self, key: str, value: float, now: float) -> None:
@@ -740,16 +457,8 @@ class ArduSubVehicle(MavlinkLinkThread):
             if publish:
                 self._pending = None
                 self._last_publish_s = now
-        if now - self._last_own_heartbeat_s >= 1.0:
-            self._last_own_heartbeat_s = now
-            healthy = pending is None or pending.healthy
-            mav.heartbeat_send(
-                MAV_TYPE_WINCH,
-                MAV_AUTOPILOT_INVALID,
-                0,
-                0,
-                MAV_STATE_ACTIVE if healthy else MAV_STATE_CRITICAL,
-            )
+        healthy = pending is None or pending.healthy
+        self._send_own_heartbeat(mav, now, MAV_STATE_ACTIVE if healthy else MAV_STATE_CRITICAL)
         if publish and pending is not None and (vehicle is not None or self.source_system):
             self._send_status(mav, pending, now)
 
@@ -772,7 +481,7 @@ class ArduSubVehicle(MavlinkLinkThread):
             32767,  # temperature unknown (INT16_MAX)
             winch_status_flags(status),
         )
-        boot_ms = int((now - self._boot_s) * 1000.0) & 0xFFFFFFFF
+        boot_ms = self._boot_ms(now)
         if status.gap_m is not None and math.isfinite(status.gap_m):
             mav.named_value_float_send(boot_ms, b"GAP", status.gap_m)
         if math.isfinite(status.length_m):

@@ -67,8 +67,8 @@ from typing import Any, Literal
 
 from controller.tomlfile import MAX_TOML_BYTES, TomlFileError, parse_toml
 from hardware import framing
-from hardware.ardusub import parse_signing_key, validate_url
 from hardware.geo import MAX_RANGE_M
+from hardware.mavlink import parse_signing_key, validate_url
 
 
 class ConfigError(ValueError):
@@ -330,7 +330,7 @@ def _listen_port(url: str) -> str:
     if url.startswith("tcpin:"):
         return "tcp:" + url.rpartition(":")[2]
     if url.startswith(("serial:", "/dev/")):
-        from hardware.ardusub import normalise_url
+        from hardware.mavlink import normalise_url
 
         return normalise_url(url)
     return ""

@@ -29,16 +29,15 @@ from collections.abc import Callable
 from typing import Any
 
 from hardware.ardurover import (
-    MAV_AUTOPILOT_ARDUPILOTMEGA,
     MAV_CMD_REQUEST_MESSAGE,
     MAV_TYPE_SURFACE_BOAT,
     MSG_ID_HOME_POSITION,
     ROVER_GUIDED,
 )
-from hardware.ardusub import check_signing_key, load_mavutil
 from hardware.emulators.fake_ardusub import Received
 from hardware.emulators.worker import Worker
 from hardware.geo import DEFAULT_HOME, check_origin, global_from_local, local_from_global
+from hardware.mavlink import MAV_AUTOPILOT_ARDUPILOTMEGA, check_signing_key, load_mavutil
 
 MAV_COMP_ID_AUTOPILOT1 = 1
 POS_IGNORE = 0b111  # POSITION_TARGET_TYPEMASK x, y, z ignore bits

@@ -26,9 +26,9 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 from controller.signals import FlexSample, RovSetpoint, RovThrust, SpeedSource, VehicleTelemetry
-from hardware.ardusub import check_signing_key, load_mavutil
 from hardware.emulators.worker import Worker
 from hardware.geo import DEFAULT_HOME, global_from_local
+from hardware.mavlink import check_signing_key, load_mavutil
 
 MAV_TYPE_SUBMARINE = 12
 MAV_AUTOPILOT_ARDUPILOTMEGA = 3

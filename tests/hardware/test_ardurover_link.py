@@ -18,10 +18,10 @@ from hardware.ardurover import (
     POSITION_ONLY_TYPE_MASK,
     ArduRoverUsv,
 )
-from hardware.ardusub import MAV_COMP_ID_WINCH, MAV_TYPE_GCS, MAV_TYPE_WINCH, load_mavutil
 from hardware.emulators.fake_ardurover import DEFAULT_HOME, FakeArduRover
 from hardware.geo import EARTH_RADIUS_M, global_from_local, local_from_global
 from hardware.interfaces import LinkState, UsvDriver
+from hardware.mavlink import MAV_COMP_ID_WINCH, MAV_TYPE_GCS, MAV_TYPE_WINCH, load_mavutil
 from tests.hardware.conftest import free_udp_port, wait_until
 
 ORIGIN = (45.0, 10.0)

@@ -19,9 +19,10 @@ import pytest
 
 from controller.signals import UsvTarget
 from hardware.ardurover import ArduRoverUsv
-from hardware.ardusub import MAV_COMP_ID_WINCH, ArduSubVehicle
+from hardware.ardusub import ArduSubVehicle
 from hardware.emulators.fake_ardurover import FakeArduRover
 from hardware.emulators.fake_ardusub import FakeArduSub, KinematicRov
+from hardware.mavlink import MAV_COMP_ID_WINCH
 from tests.hardware.conftest import free_udp_port, wait_until
 
 MAVPROXY = shutil.which("mavproxy.py", path=str(Path(sys.executable).parent))

@@ -11,7 +11,6 @@ import pytest
 
 from controller.signals import TetherStatus
 from hardware.ardusub import (
-    MAV_COMP_ID_WINCH,
     NAMED_VALUES,
     WINCH_STATUS_CLUTCH_ENGAGED,
     WINCH_STATUS_FULLY_RETRACTED,
@@ -20,9 +19,9 @@ from hardware.ardusub import (
     WINCH_STATUS_MOVING,
     WINCH_STATUS_RETRACTING,
     ArduSubVehicle,
-    load_mavutil,
 )
 from hardware.emulators.fake_ardusub import FakeArduSub, KinematicRov
+from hardware.mavlink import MAV_COMP_ID_WINCH, load_mavutil
 from tests.hardware.conftest import free_udp_port, wait_until
 
 G = 9.80665

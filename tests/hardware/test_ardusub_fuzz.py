@@ -10,7 +10,8 @@ from typing import Any
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hardware.ardusub import SINGLE_LINK, ArduSubVehicle, load_mavutil
+from hardware.ardusub import ArduSubVehicle
+from hardware.mavlink import SINGLE_LINK, load_mavutil
 
 EXAMPLES = int(os.environ.get("TETHERCTL_FUZZ_EXAMPLES", "800")) // 2
 

@@ -10,15 +10,10 @@ from typing import Any
 import pytest
 
 from controller.signals import RovThrust, SpeedSource, TetherStatus
-from hardware.ardusub import (
-    MAV_COMP_ID_WINCH,
-    MAV_TYPE_WINCH,
-    ArduSubVehicle,
-    MavlinkFlexSensor,
-    load_mavutil,
-)
+from hardware.ardusub import ArduSubVehicle, MavlinkFlexSensor
 from hardware.emulators.fake_ardusub import FakeArduSub, KinematicRov
 from hardware.interfaces import FlexSensorDriver, LinkState, VehicleDriver
+from hardware.mavlink import MAV_COMP_ID_WINCH, MAV_TYPE_WINCH, load_mavutil
 from tests.hardware.conftest import free_tcp_port, free_udp_port, wait_until
 
 

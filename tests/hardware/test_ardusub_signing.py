@@ -9,9 +9,10 @@ from typing import Any
 import pytest
 
 from controller.signals import FlexSample, TetherStatus
-from hardware.ardusub import ArduSubVehicle, load_mavutil
+from hardware.ardusub import ArduSubVehicle
 from hardware.emulators.fake_ardusub import FakeArduSub, KinematicRov
 from hardware.interfaces import LinkState
+from hardware.mavlink import load_mavutil
 from tests.hardware.conftest import free_udp_port, wait_until
 
 KEY = hashlib.sha256(b"tetherctl test passphrase").digest()  # MAVProxy's passphrase -> key

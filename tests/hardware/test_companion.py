@@ -9,7 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from hardware.ardusub import ArduSubVehicle, load_mavutil
+from hardware.ardusub import ArduSubVehicle
+from hardware.mavlink import load_mavutil
 from tests.hardware.conftest import UdpRouter, free_udp_port, wait_until
 
 SCRIPT = Path(__file__).resolve().parents[2] / "hardware" / "companion" / "flex_forwarder.py"

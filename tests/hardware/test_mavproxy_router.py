@@ -21,16 +21,9 @@ from typing import Any
 import pytest
 
 from controller.signals import TetherStatus
-from hardware.ardusub import (
-    MAV_COMP_ID_WINCH,
-    MAV_TYPE_GCS,
-    MAV_TYPE_WINCH,
-    WINCH_STATUS_HEALTHY,
-    WINCH_STATUS_LOCKED,
-    ArduSubVehicle,
-    load_mavutil,
-)
+from hardware.ardusub import WINCH_STATUS_HEALTHY, WINCH_STATUS_LOCKED, ArduSubVehicle
 from hardware.emulators.fake_ardusub import FakeArduSub, KinematicRov
+from hardware.mavlink import MAV_COMP_ID_WINCH, MAV_TYPE_GCS, MAV_TYPE_WINCH, load_mavutil
 from tests.hardware.conftest import free_udp_port, wait_until
 
 MAVPROXY = shutil.which("mavproxy.py", path=str(Path(sys.executable).parent))
