@@ -18,12 +18,15 @@ Test hooks: ``silent`` (sends nothing), ``heartbeat_paused``, ``mode`` (custom_m
 ``armed``, ``push`` (a gust moves the boat), ``glitch`` (the next fix offset by (north, east)
 metres, once), ``hdg_unknown``, ``send_home_on_request``, ``received`` (every message heard,
 with its source ids) and ``accepted`` (the targets it took, as (north, east) metres from home).
+
+The connection, the loop and the receiving are
+:class:`hardware.emulators.fake_vehicle.FakeVehicle`'s; this module supplies what the boat sends
+and how it answers.
 """
 
 from __future__ import annotations
 
 import math
-import threading
 import time
 from collections.abc import Callable
 from typing import Any
@@ -34,17 +37,15 @@ from hardware.ardurover import (
     MSG_ID_HOME_POSITION,
     ROVER_GUIDED,
 )
-from hardware.emulators.fake_ardusub import Received
-from hardware.emulators.worker import Worker
+from hardware.emulators.fake_vehicle import MAV_COMP_ID_AUTOPILOT1, FakeVehicle
 from hardware.geo import DEFAULT_HOME, check_origin, global_from_local, local_from_global
-from hardware.mavlink import MAV_AUTOPILOT_ARDUPILOTMEGA, check_signing_key, load_mavutil
+from hardware.mavlink import MAV_AUTOPILOT_ARDUPILOTMEGA
 
-MAV_COMP_ID_AUTOPILOT1 = 1
 POS_IGNORE = 0b111  # POSITION_TARGET_TYPEMASK x, y, z ignore bits
 GLOBAL_FRAMES = (0, 3, 5, 6, 10, 11)  # MAV_FRAME_GLOBAL*, as ArduRover accepts
 
 
-class FakeArduRover:
+class FakeArduRover(FakeVehicle):
     """The fake boat on its own thread; ``url`` as pymavlink's (``udpout:127.0.0.1:14551``)."""
 
     def __init__(
@@ -59,7 +60,14 @@ class FakeArduRover:
         signing_key: bytes | None = None,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
-        check_signing_key(signing_key)
+        super().__init__(
+            url,
+            system_id=system_id,
+            rate_hz=rate_hz,
+            signing_key=signing_key,
+            clock=clock,
+            thread_name="fake-ardurover",
+        )
         check_origin(home)
         if not 1 <= system_id <= 254:
             raise ValueError(f"system_id={system_id}: must be 1..254 (255 is a ground station)")
@@ -67,51 +75,20 @@ class FakeArduRover:
             raise ValueError(f"rate_hz={rate_hz}: the boat streams at 5..10 Hz")
         if not (math.isfinite(speed_m_s) and 0 < speed_m_s <= 10.0):
             raise ValueError(f"speed_m_s={speed_m_s}: must be in (0, 10] m/s")
-        self.url = url
-        self.system_id = system_id
         self.home = home
         self.speed_m_s = speed_m_s
-        self.rate_hz = rate_hz
-        self.clock = clock
-        self._signing_key = signing_key
         self.mode = ROVER_GUIDED
         self.armed = True
-        self.silent = False
-        self.heartbeat_paused = False
         self.hdg_unknown = False
         self.send_home_on_request = True
         self.glitch: tuple[float, float] | None = None
-        self.received: list[Received] = []
         self.accepted: list[tuple[float, float]] = []
         self.ignored_targets = 0
-        self.rejected = 0  # packets refused for their signature (with a signing key)
-        self.sent = 0
         self.heartbeats_sent: list[tuple[int, int]] = []  # (type, autopilot) of each heartbeat
         self.north_m, self.east_m = start_m
         self.velocity_m_s = (0.0, 0.0)
         self.heading_rad = 0.0
         self._goal: tuple[float, float] | None = None
-        self._lock = threading.Lock()
-        self._worker = Worker("fake-ardurover", self._run)
-        self._stop = self._worker.stop_event
-        self._t0 = clock()
-        self._conn: Any = None
-
-    def start(self) -> FakeArduRover:
-        mavutil = load_mavutil()
-        self._conn = mavutil.mavlink_connection(
-            self.url, source_system=self.system_id, source_component=MAV_COMP_ID_AUTOPILOT1
-        )
-        self._conn.mav.robust_parsing = True
-        if self._signing_key is not None:
-            self._conn.setup_signing(self._signing_key, sign_outgoing=True)
-        self._worker.start()
-        return self
-
-    def stop(self) -> None:
-        self._worker.stop()
-        if self._conn is not None:
-            self._conn.close()
 
     def position(self) -> tuple[float, float]:
         with self._lock:
@@ -123,36 +100,13 @@ class FakeArduRover:
             self.north_m += north_m
             self.east_m += east_m
 
-    def received_of(self, mtype: str) -> list[Received]:
-        with self._lock:
-            return [r for r in self.received if r.type == mtype]
+    # --- FakeVehicle: what the boat is
 
-    # --- the loop
+    def _connected(self, mavutil: Any) -> None:
+        return None  # the autopilot alone: nothing to add
 
-    def _run(self) -> None:
-        period = 1.0 / self.rate_hz
-        next_t = self.clock()
-        last = next_t
-        last_hb = -math.inf
-        while not self._stop.is_set():
-            self._drain()
-            now = self.clock()
-            if now < next_t:
-                self._stop.wait(min(0.005, next_t - now))
-                continue
-            next_t += period
-            if next_t < now:
-                next_t = now + period
-            self._move(now - last)
-            last = now
-            if self.silent:
-                continue
-            if not self.heartbeat_paused and now - last_hb >= 1.0:
-                last_hb = now
-                self._heartbeat()
-            self._stream(now)
-
-    def _move(self, dt_s: float) -> None:
+    def _advance(self, t_s: float, dt_s: float) -> None:
+        """Move towards the goal at ``speed_m_s`` for ``dt_s`` (stop there)."""
         with self._lock:
             goal = self._goal
             if goal is None or dt_s <= 0:
@@ -179,7 +133,7 @@ class FakeArduRover:
 
     def _stream(self, now: float) -> None:
         mav = self._conn.mav
-        boot_ms = int((now - self._t0) * 1000.0) & 0xFFFFFFFF
+        boot_ms = self._boot_ms(now)
         with self._lock:
             north, east = self.north_m, self.east_m
             vn, ve = self.velocity_m_s
@@ -203,36 +157,12 @@ class FakeArduRover:
         mav.attitude_send(boot_ms, 0.0, 0.0, math.remainder(heading, 2 * math.pi), 0.0, 0.0, 0.0)
         self.sent += 1
 
-    def _drain(self) -> None:
-        conn = self._conn
-        while True:
-            try:
-                msg = conn.recv_match(blocking=False)
-            except Exception:
-                return
-            if msg is None:
-                return
-            if msg.get_type() == "BAD_DATA":
-                if "signature" in str(getattr(msg, "reason", "")).lower():
-                    self.rejected += 1
-                continue
-            rec = Received(
-                t_s=self.clock(),
-                type=msg.get_type(),
-                src_system=msg.get_srcSystem(),
-                src_component=msg.get_srcComponent(),
-                fields=msg.to_dict(),
-                signed=bool(msg.get_signed()),
-            )
-            with self._lock:
-                self.received.append(rec)
-                if len(self.received) > 5000:
-                    del self.received[:1000]
-            mtype = msg.get_type()
-            if mtype == "SET_POSITION_TARGET_GLOBAL_INT":
-                self._on_target(msg)
-            elif mtype == "COMMAND_LONG":
-                self._on_command(msg)
+    def _on_received(self, msg: Any) -> None:
+        mtype = msg.get_type()
+        if mtype == "SET_POSITION_TARGET_GLOBAL_INT":
+            self._on_target(msg)
+        elif mtype == "COMMAND_LONG":
+            self._on_command(msg)
 
     def _on_target(self, msg: Any) -> None:
         """As ArduRover: GUIDED only, addressed to us, position used, a global frame."""

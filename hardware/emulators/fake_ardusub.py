@@ -14,25 +14,24 @@ With ``signing_key`` (32 bytes) it signs every packet and accepts only packets s
 Test hooks: ``heartbeat_paused``, ``silent``, ``flex_paused``, ``nan_messages`` (send NaN in
 those messages), ``send_local_position`` (no DVL), ``send_global_position`` (no positioning),
 and ``received`` (every message tetherctl sent, with its source system/component).
+
+The connection, the loop and the receiving are
+:class:`hardware.emulators.fake_vehicle.FakeVehicle`'s; this module supplies what ArduSub sends.
 """
 
 from __future__ import annotations
 
 import math
-import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any, Protocol
 
 from controller.signals import FlexSample, RovSetpoint, RovThrust, SpeedSource, VehicleTelemetry
-from hardware.emulators.worker import Worker
+from hardware.emulators.fake_vehicle import FakeVehicle
 from hardware.geo import DEFAULT_HOME, global_from_local
-from hardware.mavlink import check_signing_key, load_mavutil
+from hardware.mavlink import MAV_AUTOPILOT_ARDUPILOTMEGA
 
 MAV_TYPE_SUBMARINE = 12
-MAV_AUTOPILOT_ARDUPILOTMEGA = 3
-MAV_COMP_ID_AUTOPILOT1 = 1
 MAV_COMP_ID_ONBOARD_COMPUTER = 191
 ALT_HOLD_MODE = 2
 
@@ -120,19 +119,7 @@ class KinematicRov:
         return None
 
 
-@dataclass(frozen=True, slots=True)
-class Received:
-    """One message tetherctl sent to the vehicle."""
-
-    t_s: float
-    type: str
-    src_system: int
-    src_component: int
-    fields: dict[str, Any]
-    signed: bool = False  # carried a valid MAVLink 2 signature
-
-
-class FakeArduSub:
+class FakeArduSub(FakeVehicle):
     """The fake vehicle on its own thread; ``url`` as pymavlink's (``udpout:127.0.0.1:14550``)."""
 
     def __init__(
@@ -148,115 +135,48 @@ class FakeArduSub:
         signing_key: bytes | None = None,
         home: tuple[float, float] = DEFAULT_HOME,
     ) -> None:
-        check_signing_key(signing_key)
-        self.url = url
+        super().__init__(
+            url,
+            system_id=system_id,
+            rate_hz=rate_hz,
+            signing_key=signing_key,
+            clock=clock,
+            thread_name="fake-ardusub",
+        )
         self.home = home  # GLOBAL_POSITION_INT = home + the ROV's local north/east
-        self._signing_key = signing_key
         self.backend: VehicleBackend = backend or KinematicRov()
-        self.system_id = system_id
-        self.rate_hz = rate_hz
-        self.clock = clock
         self.surface_pressure_hpa = surface_pressure_hpa
         self.water_density_kg_m3 = water_density_kg_m3
-        self.heartbeat_paused = False
-        self.silent = False
         self.send_local_position = True
         self.send_global_position = True
         self.flex_paused = False  # the companion computer stops forwarding FLEX
         self.nan_messages: set[str] = set()
         self.armed = True
-        self.received: list[Received] = []
-        self.rejected = 0  # packets refused: unsigned or wrongly signed (with a signing key)
-        self.sent = 0
-        self.last_heartbeat_t: float | None = None  # clock time of the newest HEARTBEAT sent
         self._x = self._y = 0.0
-        self._worker = Worker("fake-ardusub", self._run)
-        self._stop = self._worker.stop_event
-        self._lock = threading.Lock()
-        self._t0 = clock()
+        self._companion: Any = None
 
-    def start(self) -> FakeArduSub:
-        mavutil = load_mavutil()
-        self._autopilot = mavutil.mavlink_connection(
-            self.url, source_system=self.system_id, source_component=MAV_COMP_ID_AUTOPILOT1
-        )
-        # the companion computer shares the autopilot's link (as through mavlink-router)
+    # --- FakeVehicle: what ArduSub is
+
+    def _connected(self, mavutil: Any) -> None:
+        # the companion computer shares the autopilot's link (as through mavlink-router) and
+        # signs as the autopilot does
         self._companion = mavutil.mavlink.MAVLink(
-            self._autopilot, srcSystem=self.system_id, srcComponent=MAV_COMP_ID_ONBOARD_COMPUTER
+            self._conn, srcSystem=self.system_id, srcComponent=MAV_COMP_ID_ONBOARD_COMPUTER
         )
-        self._autopilot.mav.robust_parsing = True
         if self._signing_key is not None:
-            # as ArduSub with a key (libraries/GCS_MAVLink/GCS_Signing.cpp): signs everything
-            # it sends, accepts only packets signed with the key (its USB-channel exception
-            # does not apply to a network link)
-            self._autopilot.setup_signing(self._signing_key, sign_outgoing=True)
-            signing, own = self._companion.signing, self._autopilot.mav.signing
+            signing, own = self._companion.signing, self._conn.mav.signing
             signing.secret_key, signing.sign_outgoing = own.secret_key, True
             signing.link_id, signing.timestamp = own.link_id, own.timestamp
-        self._worker.start()
-        return self
 
-    def stop(self) -> None:
-        self._worker.stop()
-        self._autopilot.close()
+    def _advance(self, t_s: float, dt_s: float) -> None:
+        self.backend.advance(t_s, dt_s)
 
-    def received_of(self, mtype: str) -> list[Received]:
-        with self._lock:
-            return [r for r in self.received if r.type == mtype]
-
-    def _run(self) -> None:
-        period = 1.0 / self.rate_hz
-        next_t = self.clock()
-        last = next_t
-        last_hb = -math.inf
-        while not self._stop.is_set():
-            self._drain()
-            now = self.clock()
-            if now < next_t:
-                self._stop.wait(min(0.005, next_t - now))
-                continue
-            next_t += period
-            if next_t < now:
-                next_t = now + period
-            self.backend.advance(now - self._t0, now - last)
-            last = now
-            if self.silent:
-                continue
-            if not self.heartbeat_paused and now - last_hb >= 1.0:
-                last_hb = now
-                self._heartbeat()
-                self.last_heartbeat_t = now
-            self._stream(now)
-
-    def _drain(self) -> None:
-        conn = self._autopilot
-        while True:
-            try:
-                msg = conn.recv_match(blocking=False)
-            except Exception:
-                return
-            if msg is None:
-                return
-            if msg.get_type() == "BAD_DATA":
-                if "signature" in str(getattr(msg, "reason", "")).lower():
-                    self.rejected += 1
-                continue
-            rec = Received(
-                t_s=self.clock(),
-                type=msg.get_type(),
-                src_system=msg.get_srcSystem(),
-                src_component=msg.get_srcComponent(),
-                fields=msg.to_dict(),
-                signed=bool(msg.get_signed()),
-            )
-            with self._lock:
-                self.received.append(rec)
-                if len(self.received) > 5000:
-                    del self.received[:1000]
+    def _on_received(self, msg: Any) -> None:
+        return None  # ArduSub's fake answers nothing: it records what it hears
 
     def _heartbeat(self) -> None:
         base_mode = 1 | (128 if self.armed else 0)  # CUSTOM_MODE_ENABLED | SAFETY_ARMED
-        self._autopilot.mav.heartbeat_send(
+        self._conn.mav.heartbeat_send(
             MAV_TYPE_SUBMARINE, MAV_AUTOPILOT_ARDUPILOTMEGA, base_mode, ALT_HOLD_MODE, 4
         )
 
@@ -265,8 +185,8 @@ class FakeArduSub:
 
     def _stream(self, now: float) -> None:
         tel = self.backend.telemetry()
-        mav = self._autopilot.mav
-        boot_ms = int((now - self._t0) * 1000.0) & 0xFFFFFFFF
+        mav = self._conn.mav
+        boot_ms = self._boot_ms(now)
         yaw = tel.yaw_rad or 0.0
         speed = tel.speed_m_s or 0.0
         depth = tel.depth_m or 0.0
