@@ -2,12 +2,15 @@
 
 Pure (the callers read the file): ``parse_toml(data, source)`` decodes UTF-8, parses with
 :mod:`tomllib` and bounds the size and the nesting depth, so a rig file, a scenario, a
-calibration or a settings file that is not UTF-8, not TOML, huge or nested thousands deep
-raises :class:`TomlFileError` whose message is one line naming the file and the problem.
+calibration or a settings file that is not UTF-8, not TOML, huge, nested thousands deep or
+holding an integer of thousands of digits raises :class:`TomlFileError` whose message is one
+line naming the file and the problem.
 """
 
 from __future__ import annotations
 
+import re
+import sys
 import tomllib
 from typing import Any
 
@@ -36,6 +39,17 @@ def _depth(value: Any) -> int:
     return deepest
 
 
+def _too_long(text: str) -> str:
+    """The first integer longer than Python converts, and its line ("" if none is)."""
+    limit = sys.get_int_max_str_digits()
+    match = re.search(f"[0-9][0-9_]{{{limit},}}", text)
+    if match is None:
+        return ""
+    line = text.count("\n", 0, match.start()) + 1
+    digits = len(match.group().replace("_", ""))
+    return f"an integer of {digits} digits on line {line} (at most {limit})"
+
+
 def parse_toml(
     data: bytes,
     source: str,
@@ -59,6 +73,9 @@ def parse_toml(
         raise TomlFileError(f"{source}: not valid TOML: {message}") from None
     except RecursionError:
         raise TomlFileError(f"{source}: nested too deeply (limit {max_depth})") from None
+    except ValueError as exc:  # not tomllib's own: Python's limit on an integer's digits
+        problem = _too_long(text) or " ".join(str(exc).split())
+        raise TomlFileError(f"{source}: not valid TOML: {problem}") from None
     depth = _depth(doc)
     if depth > max_depth:
         raise TomlFileError(f"{source}: nested {depth} deep (limit {max_depth})")

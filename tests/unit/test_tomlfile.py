@@ -30,3 +30,13 @@ def test_a_bad_file_is_one_line_naming_it(data: bytes, words: str) -> None:
     message = str(info.value)
     assert message.startswith("rig.toml: ") and "\n" not in message
     assert words in message
+
+
+def test_an_integer_of_5001_digits_is_one_line_naming_the_line() -> None:
+    """tomllib refuses it with a plain ValueError (Python's int-string limit), not its own."""
+    data = b'[feeder]\nport = "x"\nticks_per_rev = ' + b"1" * 5001 + b"\n"
+    with pytest.raises(TomlFileError) as info:
+        parse_toml(data, "rig.toml")
+    message = str(info.value)
+    assert message.startswith("rig.toml: not valid TOML: ") and "\n" not in message
+    assert "5001 digits" in message and "line 3" in message and len(message) < 200
