@@ -1,22 +1,27 @@
 """Settings of the operator console: environment (`TETHER_` prefix), a TOML file, defaults.
 
 Every setting is typed, bounded and described; the console binds to 127.0.0.1 unless told
-otherwise. Priority: explicit arguments > environment > TOML file > defaults.
+otherwise. Priority: explicit arguments > environment > TOML file > defaults. A bad settings
+file (not UTF-8, not TOML, nested too deeply, a bad value) is one line naming it.
 """
 
 from __future__ import annotations
 
+import os
 import secrets
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import Field, SecretStr, StringConstraints, model_validator
+from pydantic import Field, SecretStr, StringConstraints, ValidationError, model_validator
 from pydantic_settings import (
     BaseSettings,
+    InitSettingsSource,
     PydanticBaseSettingsSource,
     SettingsConfigDict,
     TomlConfigSettingsSource,
 )
+
+from controller.tomlfile import TomlFileError, parse_toml
 
 MIN_TOKEN_CHARS = 32  # 128 bits even as hex; generated tokens have 256 bits
 
@@ -220,12 +225,43 @@ class Settings(BaseSettings):
         return self.viewer_url or VIEWER_PATH
 
 
+class SettingsError(ValueError):
+    """Settings that cannot be used; ``str(exc)`` is one line, starting with the file's name
+    when the problem is the file or one of its values."""
+
+
 def load_settings(toml_file: Path | None = None, **overrides: Any) -> Settings:
-    """Settings from a TOML file (optional), the environment and explicit overrides."""
+    """Settings from a TOML file (optional), the environment and explicit overrides; raises
+    :class:`SettingsError` (FileNotFoundError when the file is missing)."""
+    doc: dict[str, Any] = {}
+    if toml_file is not None:
+        if not toml_file.is_file():
+            raise FileNotFoundError(f"settings file not found: {toml_file}")
+        try:
+            doc = parse_toml(toml_file.read_bytes(), str(toml_file))
+        except OSError as exc:
+            raise SettingsError(f"{toml_file}: cannot read: {exc.strerror or exc}") from None
+        except TomlFileError as exc:
+            raise SettingsError(str(exc)) from None
 
     class _FromFile(Settings):
-        model_config = SettingsConfigDict(toml_file=toml_file)
+        @classmethod
+        def settings_customise_sources(
+            cls,
+            settings_cls: type[BaseSettings],
+            init_settings: PydanticBaseSettingsSource,
+            env_settings: PydanticBaseSettingsSource,
+            dotenv_settings: PydanticBaseSettingsSource,
+            file_secret_settings: PydanticBaseSettingsSource,
+        ) -> tuple[PydanticBaseSettingsSource, ...]:
+            return (init_settings, env_settings, InitSettingsSource(settings_cls, doc))
 
-    if toml_file is not None and not toml_file.is_file():
-        raise FileNotFoundError(f"settings file not found: {toml_file}")
-    return _FromFile(**overrides)
+    try:
+        return _FromFile(**overrides)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        field = ".".join(map(str, err["loc"]))
+        name = str(err["loc"][0]) if err["loc"] else ""
+        in_env = any(key.upper() == f"TETHER_{name}".upper() for key in os.environ)
+        where = f"{toml_file}: " if name in doc and name not in overrides and not in_env else ""
+        raise SettingsError(f"{where}{field + ': ' if field else ''}{err['msg']}") from None

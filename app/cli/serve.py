@@ -98,9 +98,7 @@ def hardware_available() -> bool:
 
 
 def run(args: argparse.Namespace) -> int:
-    from pydantic import ValidationError
-
-    from app.api.settings import load_settings
+    from app.api.settings import SettingsError, load_settings
 
     if args.sim and args.config is not None:
         raise UsageError("--config: not with --sim")
@@ -141,11 +139,8 @@ def run(args: argparse.Namespace) -> int:
         overrides["viewer_enabled"] = False
     try:
         loaded = load_settings(args.settings, **overrides)
-    except FileNotFoundError as exc:
+    except (FileNotFoundError, SettingsError) as exc:
         raise UsageError(f"--settings: {exc}") from None
-    except ValidationError as exc:
-        err = exc.errors()[0]
-        raise UsageError(f"--settings: {'.'.join(map(str, err['loc']))}: {err['msg']}") from None
     settings = loaded.with_tokens()
     check_data_dir(settings.data_dir)
     check_port(settings.host, settings.port, "--port")
