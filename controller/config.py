@@ -128,14 +128,22 @@ def _declared_bounds(cls: Any) -> Mapping[str, Bound]:  # read once per class
     hints = typing.get_type_hints(cls, include_extras=True)
     out: dict[str, Bound] = {}
     for f in dataclasses.fields(cls):
-        hint, metadata = hints[f.name], ()
-        if typing.get_origin(hint) is Annotated:
-            hint, *rest = typing.get_args(hint)
-            metadata = tuple(rest)
-        if dataclasses.is_dataclass(hint):
+        hint = hints[f.name]
+        base = typing.get_args(hint)[0] if typing.get_origin(hint) is Annotated else hint
+        if dataclasses.is_dataclass(base):
             continue
-        out[f.name] = _bound_of(hint, metadata)
+        out[f.name] = bound_of_hint(hint)
     return MappingProxyType(out)
+
+
+def bound_of_hint(hint: Any) -> Bound:
+    """The :class:`Bound` one annotation declares, e.g. ``Annotated[float, Interval(gt=0.0)]``
+    (the edges read the fields of their own records with it)."""
+    metadata: tuple[Any, ...] = ()
+    if typing.get_origin(hint) is Annotated:
+        hint, *rest = typing.get_args(hint)
+        metadata = tuple(rest)
+    return _bound_of(hint, metadata)
 
 
 def bound_of(cls: type[Any], name: str) -> Bound:
@@ -200,6 +208,8 @@ FilterTau = Annotated[float, Interval(ge=0.0, le=10.0)]
 Gap = Annotated[float, Interval(gt=0.0, le=GAP_MAX_M)]
 Length = Annotated[float, Interval(ge=0.0, le=TETHER_LENGTH_MAX_M)]
 LineSpeed = Annotated[float, Interval(gt=0.0, le=LINE_SPEED_MAX_M_S)]
+MaxLength = Annotated[float, Interval(gt=0.0, le=TETHER_LENGTH_MAX_M)]
+LoopRate = Annotated[float, Interval(ge=RATE_HZ_RANGE[0], le=RATE_HZ_RANGE[1])]
 
 
 @dataclass(frozen=True, slots=True)
@@ -252,7 +262,7 @@ class Limits:
 
     min_length_m: Length = 1.0
     # the experiments' tether (Section 4.1); <= feeder.tether_length_m
-    max_length_m: Annotated[float, Interval(gt=0.0, le=TETHER_LENGTH_MAX_M)] = 25.0
+    max_length_m: MaxLength = 25.0
     max_line_speed_m_s: LineSpeed = 1.0  # <= feeder.max_line_speed_m_s
     # <= feeder.max_line_accel_m_s2
     max_line_accel_m_s2: Annotated[float, Interval(gt=0.0, le=LINE_ACCEL_MAX_M_S2)] = 1.5
@@ -434,7 +444,7 @@ class ControllerConfig:
 
     # the paper's rate; the core derives dt from t_s, this is nominal. At most the board's
     # feedback rate: a faster loop would see no new encoder sample on some ticks.
-    loop_hz: Annotated[float, Interval(ge=RATE_HZ_RANGE[0], le=RATE_HZ_RANGE[1]), SET_BY_RIG] = 25.0
+    loop_hz: Annotated[LoopRate, SET_BY_RIG] = 25.0
     initial_length_m: Length = 10.0  # deployed length at the first encoder sample
     feeder: Annotated[FeederParams, SET_BY_RIG] = field(default_factory=FeederParams)
     gains: Gains = field(default_factory=Gains)

@@ -18,6 +18,10 @@ Paper discrepancies, kept visible rather than hidden (see README "Paper discrepa
 * Tether linear density. Table 1 gives 2e-3 kg/m, but a 4 mm cable displaces 1.26e-2 kg/m of
   water, so 2e-3 kg/m could not be the "neutrally buoyant" tether the paper describes. The plant
   defaults to exactly neutral (``net_weight_n_m = 0``).
+
+Bounds are declared once, on the fields (annotated-types metadata): the V-system's are what a
+simulated scenario accepts (hardware/sim), the feeder's what a real feeder can be (the core,
+the rig file and the scenario check them).
 """
 
 from __future__ import annotations
@@ -40,39 +44,53 @@ LINE_SPEED_MAX_M_S = 5.0  # 3x the fastest small ROV (BlueROV2 about 1.5 m/s)
 LINE_ACCEL_MAX_M_S2 = 20.0  # no-load speed in >= 60 ms
 TETHER_LENGTH_MAX_M = 1000.0  # the longest tether a rig file or a scenario accepts
 
+# The bounds of the feeder's facts (FeederParams; the rig file's [feeder] reuses them).
+WheelRadius = Annotated[float, Interval(ge=0.005, le=0.5)]
+TicksPerRev = Annotated[int, Interval(ge=TICKS_PER_REV_RANGE[0], le=TICKS_PER_REV_RANGE[1])]
+FeederLineSpeed = Annotated[float, Interval(ge=0.01, le=LINE_SPEED_MAX_M_S)]
+BoardCurrent = Annotated[float, Interval(gt=0.0, le=100.0)]
+BoardSupply = Annotated[float, Interval(ge=0.0, le=100.0)]
+# Bounds shared by fields of the V-system's records.
+DragCoefficient = Annotated[float, Interval(ge=0.0, le=5.0)]
+BodySize = Annotated[float, Interval(ge=1e-3, le=1.0)]
+Stiffness = Annotated[float, Interval(ge=0.0, le=10.0)]
+
 
 @dataclass(frozen=True, slots=True)
 class WaterParams:
-    density_kg_m3: float = 1000.0
-    viscosity_pa_s: float = 1.0e-3  # about 20 degC (Section 2.2)
-    gravity_m_s2: float = GRAVITY_M_S2
+    density_kg_m3: Annotated[float, Interval(ge=900.0, le=1100.0)] = 1000.0
+    # about 20 degC (Section 2.2)
+    viscosity_pa_s: Annotated[float, Interval(ge=1e-4, le=1e-2)] = 1.0e-3
+    gravity_m_s2: Annotated[float, Interval(ge=9.0, le=10.0)] = GRAVITY_M_S2
 
 
 @dataclass(frozen=True, slots=True)
 class TetherParams:
     """The neutrally buoyant tether (Table 1, Fathom Slim)."""
 
-    diameter_m: float = 0.004  # Table 1 radius 2e-3 m
-    drag_coefficient: float = 1.8  # Table 1 (normal drag), also C_D^cable of eqs. 13-14
-    tangential_drag_coefficient: float = 0.01  # small skin friction (plant only)
-    joint_stiffness_n_m_rad: float = 1.0e-3  # C_s of eqs. 13-17 (Section 3.1)
-    flexural_rigidity_n_m2: float = 5.7e-4  # Table 1 "bending stiffness" EI (plant)
-    bending_damping_n_m2_s: float = 2.9e-4  # Table 1 (approximate)
-    net_weight_n_m: float = 0.0  # weight minus buoyancy per metre; 0 = neutral (plant)
-    breaking_strength_n: float = 1520.0
+    diameter_m: Annotated[float, Interval(ge=1e-4, le=0.1)] = 0.004  # Table 1 radius 2e-3 m
+    drag_coefficient: DragCoefficient = 1.8  # Table 1 (normal drag), also C_D^cable (eqs. 13-14)
+    # small skin friction (plant only)
+    tangential_drag_coefficient: Annotated[float, Interval(ge=0.0, le=1.0)] = 0.01
+    joint_stiffness_n_m_rad: Stiffness = 1.0e-3  # C_s of eqs. 13-17 (Section 3.1)
+    flexural_rigidity_n_m2: Stiffness = 5.7e-4  # Table 1 "bending stiffness" EI (plant)
+    bending_damping_n_m2_s: Stiffness = 2.9e-4  # Table 1 (approximate)
+    # weight minus buoyancy per metre; 0 = neutral (plant)
+    net_weight_n_m: Annotated[float, Interval(ge=-10.0, le=10.0)] = 0.0
+    breaking_strength_n: Annotated[float, Interval(ge=1.0, le=1e6)] = 1520.0
 
 
 @dataclass(frozen=True, slots=True)
 class BuoyParams:
     """One of the two identical foam buoys (Table 2, LAST-A-FOAM R-3318)."""
 
-    width_m: float = 0.029
-    depth_m: float = 0.029
-    length_m: float = 0.047  # along the cable
-    foam_density_kg_m3: float = 288.0
-    drag_coefficient: float = 1.05  # cuboid (Section 2.2)
+    width_m: BodySize = 0.029
+    depth_m: BodySize = 0.029
+    length_m: BodySize = 0.047  # along the cable
+    foam_density_kg_m3: Annotated[float, Interval(ge=1.0, le=999.0)] = 288.0
+    drag_coefficient: DragCoefficient = 1.05  # cuboid (Section 2.2)
     # None: the eq. 3 volume that balances the ballast (the default, see module docstring)
-    volume_m3: float | None = None
+    volume_m3: Annotated[float, Interval(ge=1e-7, le=0.1)] | None = None
 
     @property
     def box_volume_m3(self) -> float:
@@ -89,9 +107,9 @@ class BuoyParams:
 class BallastParams:
     """The spherical ballast between the buoys (Table 2)."""
 
-    mass_kg: float = 0.076
-    diameter_m: float = 0.025
-    drag_coefficient: float = 0.47  # sphere (Section 2.2)
+    mass_kg: Annotated[float, Interval(ge=1e-4, le=100.0)] = 0.076
+    diameter_m: BodySize = 0.025
+    drag_coefficient: DragCoefficient = 0.47  # sphere (Section 2.2)
 
     @property
     def volume_m3(self) -> float:
@@ -106,9 +124,12 @@ class BallastParams:
 class VSystemParams:
     """The whole V-system design of Sections 2 and 3.1."""
 
-    arm_length_m: float = 0.6  # ell: cable between ballast and each buoy (CB1, CB2)
-    t1c_n: float = 0.03  # T_1c, constant feeder resistance (Section 3.3: ~0.03 N fits Vortex)
-    depth_offset_m: float = 0.5  # dh, depth offset buoy B1 -> station end (T_1^d)
+    # ell: cable between ballast and each buoy (CB1, CB2)
+    arm_length_m: Annotated[float, Interval(ge=0.05, le=5.0)] = 0.6
+    # T_1c, constant feeder resistance (Section 3.3: ~0.03 N fits Vortex)
+    t1c_n: Annotated[float, Interval(ge=0.0, le=100.0)] = 0.03
+    # dh, depth offset buoy B1 -> station end (T_1^d)
+    depth_offset_m: Annotated[float, Interval(ge=0.0, le=100.0)] = 0.5
     tether: TetherParams = field(default_factory=TetherParams)
     buoy: BuoyParams = field(default_factory=BuoyParams)
     ballast: BallastParams = field(default_factory=BallastParams)
@@ -122,19 +143,15 @@ class FeederParams:
     rig's. These are facts of the rig (its file or the simulated scenario), not tunables; the
     bounds are what a real feeder can be (docs/control.md, "Bounds")."""
 
-    wheel_radius_m: Annotated[float, Interval(ge=0.005, le=0.5)] = 0.04  # R
-    # N (512-line quadrature encoder, x4)
-    ticks_per_rev: Annotated[
-        int, Interval(ge=TICKS_PER_REV_RANGE[0], le=TICKS_PER_REV_RANGE[1])
-    ] = 2048
-    # no-load line speed at full PWM
-    max_line_speed_m_s: Annotated[float, Interval(ge=0.01, le=LINE_SPEED_MAX_M_S)] = 1.2
+    wheel_radius_m: WheelRadius = 0.04  # R
+    ticks_per_rev: TicksPerRev = 2048  # N (512-line quadrature encoder, x4)
+    max_line_speed_m_s: FeederLineSpeed = 1.2  # no-load line speed at full PWM
     max_line_accel_m_s2: Annotated[float, Interval(gt=0.0, le=LINE_ACCEL_MAX_M_S2)] = 2.0
     # the motor board's own limits (hardware/firmware/feeder_board: OVERCURRENT_MA,
     # UNDERVOLTAGE_MV): feedback beyond them is implausible, not data. The TCFB frame carries
     # at most +-100 A and 100 V.
-    max_current_a: Annotated[float, Interval(gt=0.0, le=100.0)] = 8.0
-    min_supply_v: Annotated[float, Interval(ge=0.0, le=100.0)] = 10.5
+    max_current_a: BoardCurrent = 8.0
+    min_supply_v: BoardSupply = 10.5
     # the tether's usable length on the feeder: limits.max_length_m never exceeds it (the
     # experiments' 25 m tether, Section 4.1)
     tether_length_m: Annotated[float, Interval(gt=0.0, le=TETHER_LENGTH_MAX_M)] = 25.0
