@@ -3,7 +3,10 @@ the feeder's motor, the prescribed-motion vehicle, the BlueROV2-like vehicle
 (:mod:`hardware.sim.rov` documents its coefficients), the flex sensor (:mod:`hardware.sim.flex`
 documents its characteristic), and :class:`PlantScenario`, which composes them with every
 physical and numerical parameter of the plant (issue 3) and validates itself: a bad value
-raises :class:`ScenarioError` naming the key and its allowed range (:data:`RANGES`).
+raises :class:`ScenarioError` naming the key and its allowed range. Every bound is declared once,
+on its field (annotated-types metadata, as in controller/config.py); :func:`scenario_values`
+checks a record, or a scenario file's table, against them with pydantic (hardware.records), and
+:data:`RANGES` lists them by key.
 
 World frame (all plant code): x forward (away from the feeder), y to the right, z DOWN with the
 water surface at z = 0 (depth_m = z); yaw positive to the right (clockwise seen from above), as
@@ -16,15 +19,23 @@ TOML) -> params.
 
 from __future__ import annotations
 
-import dataclasses
 import math
-import typing
-from dataclasses import dataclass, field, fields
-from typing import Literal
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Annotated, Any, Literal
 
 import numpy as np
+from annotated_types import Interval
 
-from controller.params import FeederParams, VSystemParams
+from controller.config import Bound
+from controller.params import (
+    BallastParams,
+    BuoyParams,
+    FeederParams,
+    TetherParams,
+    VSystemParams,
+    WaterParams,
+)
 from controller.sensing import (
     FlexCalibration,
     FlexChainConfig,
@@ -32,6 +43,7 @@ from controller.sensing import (
     plant_flex_calibration,
 )
 from controller.signals import RovCommand, RovSetpoint, RovThrust
+from hardware.records import Problem, RecordError, check, shown, value_bounds
 
 
 class ScenarioError(ValueError):
@@ -40,14 +52,66 @@ class ScenarioError(ValueError):
 
 Vec3 = tuple[float, float, float]
 
-_SHOWN_CHARS = 40
+# Bounds shared by many fields (each still declared on its field).
+Positive = Annotated[float, Interval(gt=0.0)]
+NonNegative = Annotated[float, Interval(ge=0.0)]
+Angle = Annotated[float, Interval(ge=-2 * math.pi, le=2 * math.pi)]
+Coefficient = Annotated[float, Interval(ge=0.0, le=2.0)]
+UpTo5 = Annotated[float, Interval(ge=0.01, le=5.0)]  # speeds, rates, gains of a small vehicle
+Mass = Annotated[float, Interval(ge=0.0, le=1e5)]
+Damping = Annotated[float, Interval(ge=0.0, le=1e5)]
+Seed = Annotated[int, Interval(ge=0, le=2**63 - 1)]
+Resistance = Annotated[float, Interval(ge=100.0, le=1.0e7)]
+Attachment = Annotated[float, Interval(ge=-2.0, le=2.0)]  # body frame, from the centre
+DragArea = Annotated[float, Interval(ge=0.0, le=1.0)]
 
 
-def shown(value: object) -> str:
-    """``repr(value)`` cut to a few dozen characters, for one-line messages (a scenario file
-    can hold a 100 kB string where a number belongs)."""
-    text = repr(value)
-    return text if len(text) <= _SHOWN_CHARS else text[: _SHOWN_CHARS - 3] + "..."
+def scenario_values(cls: type[Any], data: object, prefix: str) -> dict[str, Any]:
+    """The values ``data`` (a scenario file's table, or a record built in code) gives the fields
+    of ``cls``, checked against their declared bounds; else :class:`ScenarioError` naming
+    ``prefix.name``."""
+    try:
+        return check(cls, data, prefix)
+    except RecordError as exc:
+        raise ScenarioError(scenario_message(exc.problem)) from None
+
+
+def _span(b: Bound) -> str:
+    """``in [lo, hi]``, ``in (lo, hi]``, ``> lo``... as ``b`` declares it."""
+    lo, hi = (None if x is None else f"{x:g}" for x in (b.lo, b.hi))
+    if lo is not None and hi is not None:
+        return f"in {'(' if b.lo_open else '['}{lo}, {hi}{')' if b.hi_open else ']'}"
+    if lo is not None:
+        return f"{'>' if b.lo_open else '>='} {lo}"
+    return f"{'<' if b.hi_open else '<='} {hi}"
+
+
+def scenario_message(p: Problem) -> str:
+    """A :class:`Problem` in the scenario's words, one line."""
+    key = p.key if p.index is None else f"{p.key}[{p.index}]"
+    got = shown(p.value)
+    if p.kind == "table":
+        return f"[{p.key}]: expected a table"
+    if p.kind == "unknown":  # the tables list their keys (the top level has too many)
+        allowed = f" (allowed: {', '.join(p.allowed)})" if p.table else ""
+        return f"{key}: unknown key{allowed}"
+    if p.kind == "missing":
+        return f"{key}: required"
+    if p.kind == "choice":
+        return f"{key}: must be {p.expected}, got {got}"
+    if p.kind == "finite":
+        return f"{key}: must be finite, got {got}"
+    if p.kind == "range" and p.bound is not None:
+        if p.record is FeederParams:  # the core's record: in the core's words (as it checks it)
+            try:
+                p.bound.check(key, p.value)
+            except ValueError as exc:
+                return str(exc)
+        return f"{key}: must be {_span(p.bound)}, got {got}"
+    if p.expected == "vector":
+        return f"{key}: expected 3 numbers [x, y, z], got {got}"
+    a = {"boolean": "true or false", "integer": "an integer"}.get(p.expected, f"a {p.expected}")
+    return f"{key}: expected {a}, got {got}"
 
 
 # ------------------------------------------------------------------------------------------
@@ -71,15 +135,20 @@ class FeederMotorParams:
     of Section 3.3 resists with T_1c alone, the steady-state model's assumption.
     """
 
-    time_constant_s: float = 0.08
-    stall_force_n: float = 15.0  # line force at full duty, zero speed
-    torque_constant_n_m_a: float = 0.12  # at the wheel (gearbox included)
-    no_load_current_a: float = 0.15
-    supply_voltage_v: float = 12.0
-    supply_resistance_ohm: float = 0.05  # battery + wiring: the voltage sags with current
-    feedback_rate_hz: float = 50.0  # FeederFeedback samples per second
-    backdrive_coulomb_n: float = 2.0  # unpowered: back-driven gearbox (estimate, see above)
-    backdrive_viscous_n_s_m: float = 5.0  # unpowered: N per m/s of line speed (estimate)
+    time_constant_s: Annotated[float, Interval(ge=1e-3, le=10.0)] = 0.08
+    # line force at full duty, zero speed
+    stall_force_n: Annotated[float, Interval(ge=0.01, le=1e4)] = 15.0
+    # at the wheel (gearbox included)
+    torque_constant_n_m_a: Annotated[float, Interval(ge=1e-4, le=100.0)] = 0.12
+    no_load_current_a: Annotated[float, Interval(ge=0.0, le=100.0)] = 0.15
+    supply_voltage_v: Annotated[float, Interval(ge=1.0, le=100.0)] = 12.0
+    # battery + wiring: the voltage sags with current
+    supply_resistance_ohm: Annotated[float, Interval(ge=0.0, le=10.0)] = 0.05
+    # FeederFeedback samples per second
+    feedback_rate_hz: Annotated[float, Interval(ge=1.0, le=1000.0)] = 50.0
+    # unpowered: back-driven gearbox (estimate, see above), and N per m/s of line speed
+    backdrive_coulomb_n: Annotated[float, Interval(ge=0.0, le=1e4)] = 2.0
+    backdrive_viscous_n_s_m: Annotated[float, Interval(ge=0.0, le=1e4)] = 5.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -88,13 +157,13 @@ class KinematicVehicleParams:
     speed with a bounded acceleration (Section 3.3: 0.4 m/s reached after 1.3 s), depth and yaw
     with bounded rates; the tether force is recorded but does not move it."""
 
-    surge_accel_m_s2: float = 0.4 / 1.3
-    max_speed_m_s: float = 1.5  # RovThrust surge = 1 maps to this speed
-    heave_speed_m_s: float = 0.3
-    yaw_rate_rad_s: float = 0.6
-    attachment_x_m: float = -0.23  # body frame: left side of the back
-    attachment_y_m: float = -0.20
-    attachment_z_m: float = 0.0
+    surge_accel_m_s2: Annotated[float, Interval(ge=1e-3, le=20.0)] = 0.4 / 1.3
+    max_speed_m_s: UpTo5 = 1.5  # RovThrust surge = 1 maps to this speed
+    heave_speed_m_s: Annotated[float, Interval(ge=0.0, le=5.0)] = 0.3
+    yaw_rate_rad_s: Annotated[float, Interval(ge=0.0, le=10.0)] = 0.6
+    attachment_x_m: Attachment = -0.23  # body frame: left side of the back
+    attachment_y_m: Attachment = -0.20
+    attachment_z_m: Attachment = 0.0
 
 
 # ------------------------------------------------------------------------------------------
@@ -102,6 +171,7 @@ class KinematicVehicleParams:
 # ------------------------------------------------------------------------------------------
 
 KGF_N = 9.80665
+YAW_RATE_FULL_RAD_S = math.radians(202.5)  # ArduSub's full-stick yaw rate (module doc of rov)
 _C45 = math.sqrt(0.5)
 
 # Unit thrust directions (body x, y) of the four horizontal thrusters (von Benzon 2022, eq. 14):
@@ -111,119 +181,71 @@ _H_DIRS = ((_C45, -_C45), (_C45, _C45), (-_C45, -_C45), (-_C45, _C45))
 # Vertical thrusters 5..8: positions (+-x, +-y), thrust direction along body z (+1 = down).
 
 
-def _check_finite(name: str, value: float) -> None:
-    if not math.isfinite(value):
-        raise ValueError(f"{name}: must be finite, got {value!r}")
-
-
 @dataclass(frozen=True, slots=True)
 class RovParams:
     """Every coefficient of the simulated vehicle (defaults: BlueROV2 Heavy; the sources are
     in the module docstring of :mod:`hardware.sim.rov`)."""
 
     # rigid body and added mass (von Benzon 2022 Table A1)
-    mass_kg: float = 13.5
-    inertia_yaw_kg_m2: float = 0.37
-    added_mass_surge_kg: float = 6.36
-    added_mass_sway_kg: float = 7.12
-    added_mass_heave_kg: float = 18.68
-    added_inertia_yaw_kg_m2: float = 0.222
+    mass_kg: Positive = 13.5
+    inertia_yaw_kg_m2: Positive = 0.37
+    added_mass_surge_kg: NonNegative = 6.36
+    added_mass_sway_kg: NonNegative = 7.12
+    added_mass_heave_kg: NonNegative = 18.68
+    added_inertia_yaw_kg_m2: NonNegative = 0.222
     # damping (Wu 2018 via von Benzon 2022)
-    damping_linear_surge_n_s_m: float = 13.7
-    damping_linear_sway_n_s_m: float = 0.0
-    damping_linear_heave_n_s_m: float = 33.0
-    damping_linear_yaw_n_m_s_rad: float = 0.0
-    damping_quadratic_surge_n_s2_m2: float = 141.0
-    damping_quadratic_sway_n_s2_m2: float = 217.0
-    damping_quadratic_heave_n_s2_m2: float = 190.0
-    damping_quadratic_yaw_n_m_s2_rad2: float = 1.5
-    # buoyancy minus weight; positive = floats up ("slightly positive", trimmed vehicle)
+    damping_linear_surge_n_s_m: NonNegative = 13.7
+    damping_linear_sway_n_s_m: NonNegative = 0.0
+    damping_linear_heave_n_s_m: NonNegative = 33.0
+    damping_linear_yaw_n_m_s_rad: NonNegative = 0.0
+    damping_quadratic_surge_n_s2_m2: NonNegative = 141.0
+    damping_quadratic_sway_n_s2_m2: NonNegative = 217.0
+    damping_quadratic_heave_n_s2_m2: NonNegative = 190.0
+    damping_quadratic_yaw_n_m_s2_rad2: NonNegative = 1.5
+    # buoyancy minus weight; positive = floats up ("slightly positive", trimmed vehicle);
+    # within half the weight (checked with mass_kg)
     net_buoyancy_n: float = 1.0
     # thrusters (T200 at 14 V) and their layout
-    thruster_max_forward_n: float = 4.52 * KGF_N
-    thruster_max_reverse_n: float = 3.52 * KGF_N
-    thruster_full_power_w: float = 290.0
-    thruster_power_exponent: float = 1.5
-    horizontal_thruster_x_m: float = 0.156
-    horizontal_thruster_y_m: float = 0.111
-    vertical_thruster_x_m: float = 0.120
-    vertical_thruster_y_m: float = 0.218
-    # tether attachment in the body frame: left side of the back
-    attachment_x_m: float = -0.23
-    attachment_y_m: float = -0.20
-    attachment_z_m: float = 0.0
+    thruster_max_forward_n: Positive = 4.52 * KGF_N
+    thruster_max_reverse_n: Positive = 3.52 * KGF_N
+    thruster_full_power_w: NonNegative = 290.0
+    thruster_power_exponent: Positive = 1.5
+    horizontal_thruster_x_m: Positive = 0.156
+    horizontal_thruster_y_m: Positive = 0.111
+    vertical_thruster_x_m: Positive = 0.120
+    vertical_thruster_y_m: Positive = 0.218
+    # tether attachment in the body frame, within 1 m of the centre: left side of the back
+    attachment_x_m: Annotated[float, Interval(ge=-1.0, le=1.0)] = -0.23
+    attachment_y_m: Annotated[float, Interval(ge=-1.0, le=1.0)] = -0.20
+    attachment_z_m: Annotated[float, Interval(ge=-1.0, le=1.0)] = 0.0
     # the vehicle's own loops (RovSetpoint: PID speed, PD depth and yaw)
-    surge_kp_n_s_m: float = 60.0
-    surge_ki_n_m: float = 200.0
-    surge_kd_n_s2_m: float = 0.0
-    sway_kp_n_s_m: float = 60.0
-    sway_ki_n_m: float = 200.0
-    sway_kd_n_s2_m: float = 0.0
-    depth_kp_n_m: float = 150.0
-    depth_kd_n_s_m: float = 80.0
-    yaw_kp_n_m_rad: float = 9.5
-    yaw_kd_n_m_s_rad: float = 4.3
+    surge_kp_n_s_m: NonNegative = 60.0
+    surge_ki_n_m: NonNegative = 200.0
+    surge_kd_n_s2_m: NonNegative = 0.0
+    sway_kp_n_s_m: NonNegative = 60.0
+    sway_ki_n_m: NonNegative = 200.0
+    sway_kd_n_s2_m: NonNegative = 0.0
+    depth_kp_n_m: NonNegative = 150.0
+    depth_kd_n_s_m: NonNegative = 80.0
+    yaw_kp_n_m_rad: NonNegative = 9.5
+    yaw_kd_n_m_s_rad: NonNegative = 4.3
     # RovThrust interpretation: the fraction is the pilot's joystick command; ArduSub scales it
     # by its pilot gain (JS_GAIN_DEFAULT 0.5) before the thrusters see it (module doc)
-    pilot_gain: float = 0.5
-    thrust_command_exponent: float = 1.0  # body demand = sign(g c) |g c|^e of the axis maximum
+    pilot_gain: Annotated[float, Interval(gt=0.0, le=1.0)] = 0.5
+    # body demand = sign(g c) |g c|^e of the axis maximum
+    thrust_command_exponent: Annotated[float, Interval(ge=0.1, le=3.0)] = 1.0
     thrust_yaw_mode: Literal["rate", "moment"] = "rate"
-    thrust_yaw_rate_full_rad_s: float = math.radians(202.5)
-    yaw_rate_kp_n_m_s_rad: float = 5.0
+    thrust_yaw_rate_full_rad_s: Positive = YAW_RATE_FULL_RAD_S
+    yaw_rate_kp_n_m_s_rad: NonNegative = 5.0
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if f.name == "thrust_yaw_mode":
-                if value not in ("rate", "moment"):
-                    raise ValueError(
-                        f"thrust_yaw_mode: must be 'rate' or 'moment', got {shown(value)}"
-                    )
-                continue
-            if not isinstance(value, int | float) or isinstance(value, bool):
-                raise ValueError(f"{f.name}: must be a number, got {shown(value)}")
-            _check_finite(f.name, float(value))
-        positive = (
-            "mass_kg",
-            "inertia_yaw_kg_m2",
-            "thruster_max_forward_n",
-            "thruster_max_reverse_n",
-            "thruster_power_exponent",
-            "horizontal_thruster_x_m",
-            "horizontal_thruster_y_m",
-            "vertical_thruster_x_m",
-            "vertical_thruster_y_m",
-            "thrust_command_exponent",
-            "thrust_yaw_rate_full_rad_s",
-        )
-        for name in positive:
-            if getattr(self, name) <= 0.0:
-                raise ValueError(f"{name}: must be > 0, got {getattr(self, name)!r}")
-        non_negative = [
-            f.name
-            for f in fields(self)
-            if f.name.startswith(("added_", "damping_", "surge_k", "sway_k", "depth_k", "yaw_k"))
-        ] + ["thruster_full_power_w", "yaw_rate_kp_n_m_s_rad"]
-        for name in non_negative:
-            if getattr(self, name) < 0.0:
-                raise ValueError(f"{name}: must be >= 0, got {getattr(self, name)!r}")
+        scenario_values(RovParams, self, "rov")
         if self.damping_linear_surge_n_s_m + self.damping_quadratic_surge_n_s2_m2 <= 0.0:
-            raise ValueError("damping_*_surge: surge needs some damping (linear or quadratic)")
+            raise ScenarioError("rov.damping_*_surge: surge needs some damping (linear, quadratic)")
         if abs(self.net_buoyancy_n) > 0.5 * self.mass_kg * 9.81:
-            raise ValueError(
-                f"net_buoyancy_n: must be within +-half the weight, got {self.net_buoyancy_n!r}"
+            raise ScenarioError(
+                f"rov.net_buoyancy_n: must be within +-half the weight, got {self.net_buoyancy_n!r}"
             )
-        if not 0.0 < self.pilot_gain <= 1.0:
-            raise ValueError(f"pilot_gain: must be in (0, 1], got {self.pilot_gain!r}")
-        if not 0.1 <= self.thrust_command_exponent <= 3.0:
-            raise ValueError(
-                f"thrust_command_exponent: must be in [0.1, 3], got {self.thrust_command_exponent}"
-            )
-        for name in ("attachment_x_m", "attachment_y_m", "attachment_z_m"):
-            if abs(getattr(self, name)) > 1.0:
-                raise ValueError(
-                    f"{name}: must be within 1 m of the centre, got {getattr(self, name)}"
-                )
 
     # -- derived quantities --------------------------------------------------------------
     @property
@@ -264,48 +286,35 @@ FLAT_RESISTANCE_OHM = 10_000.0  # data sheet: 10 kOhm +-30 %
 SENSOR_LENGTH_M = 0.110  # Table 2
 
 
-def _check(name: str, value: float, lo: float, hi: float) -> None:
-    if not math.isfinite(value) or not lo <= value <= hi:
-        raise ValueError(f"{name} must be finite and in {lo:g} .. {hi:g}, got {value!r}")
-
-
 @dataclass(frozen=True, slots=True)
 class FlexSensorParams:
     """The flex sensor, its divider and ADC. Defaults: FS-L-0095-103-ST on a 10 kOhm divider
     from 3.3 V, 12-bit ratiometric ADC at 50 Hz, 40 ms transport delay."""
 
-    length_m: float = SENSOR_LENGTH_M
-    flat_resistance_ohm: float = FLAT_RESISTANCE_OHM
-    gain_ohm_per_rad: float = FLAT_RESISTANCE_OHM / math.pi  # 2x flat at 180 deg (data sheet)
-    gain_quadratic_ohm_per_rad2: float = 0.0  # nonlinear part: + q b^2
-    noise_std_ohm: float = 10.0  # white noise on every sample (0.1 % of flat)
-    drift_ohm_per_s: float = 0.0  # slow drift of the whole characteristic (temperature)
-    divider_resistance_ohm: float = 10_000.0  # fixed resistor from the supply to the ADC node
-    supply_v: float = 3.3  # divider supply = ADC reference (ratiometric)
-    adc_bits: int = 12
-    sample_rate_hz: float = 50.0
-    transport_delay_s: float = 0.040
+    length_m: Annotated[float, Interval(ge=0.01, le=1.0)] = SENSOR_LENGTH_M
+    flat_resistance_ohm: Resistance = FLAT_RESISTANCE_OHM
+    # 2x flat at 180 deg (data sheet)
+    gain_ohm_per_rad: Annotated[float, Interval(ge=1e-3, le=1e7)] = FLAT_RESISTANCE_OHM / math.pi
+    # nonlinear part: + q b^2
+    gain_quadratic_ohm_per_rad2: Annotated[float, Interval(ge=-1e7, le=1e7)] = 0.0
+    # white noise on every sample (0.1 % of flat)
+    noise_std_ohm: Annotated[float, Interval(ge=0.0, le=1e5)] = 10.0
+    # slow drift of the whole characteristic (temperature)
+    drift_ohm_per_s: Annotated[float, Interval(ge=-1e3, le=1e3)] = 0.0
+    divider_resistance_ohm: Resistance = 10_000.0  # fixed resistor from the supply to the ADC
+    # divider supply = ADC reference (ratiometric)
+    supply_v: Annotated[float, Interval(ge=0.5, le=48.0)] = 3.3
+    adc_bits: Annotated[int, Interval(ge=8, le=24)] = 12
+    sample_rate_hz: Annotated[float, Interval(ge=1.0, le=10_000.0)] = 50.0
+    transport_delay_s: Annotated[float, Interval(ge=0.0, le=1.0)] = 0.040
 
     def __post_init__(self) -> None:
-        _check("length_m", self.length_m, 0.01, 1.0)
-        _check("flat_resistance_ohm", self.flat_resistance_ohm, 100.0, 1.0e7)
-        _check("gain_ohm_per_rad", self.gain_ohm_per_rad, 1.0e-3, 1.0e7)
-        _check("gain_quadratic_ohm_per_rad2", self.gain_quadratic_ohm_per_rad2, -1.0e7, 1.0e7)
-        _check("noise_std_ohm", self.noise_std_ohm, 0.0, 1.0e5)
-        _check("drift_ohm_per_s", self.drift_ohm_per_s, -1.0e3, 1.0e3)
-        _check("divider_resistance_ohm", self.divider_resistance_ohm, 100.0, 1.0e7)
-        _check("supply_v", self.supply_v, 0.5, 48.0)
-        if isinstance(self.adc_bits, bool) or not isinstance(self.adc_bits, int):
-            raise ValueError(f"adc_bits must be an integer, got {shown(self.adc_bits)}")
-        if not 8 <= self.adc_bits <= 24:
-            raise ValueError(f"adc_bits must be in 8 .. 24, got {self.adc_bits}")
-        _check("sample_rate_hz", self.sample_rate_hz, 1.0, 10_000.0)
-        _check("transport_delay_s", self.transport_delay_s, 0.0, 1.0)
+        scenario_values(FlexSensorParams, self, "flex")
         # the characteristic must rise over 0 .. pi (monotonic: unique bend per resistance)
         slope_at_pi = self.gain_ohm_per_rad + 2.0 * self.gain_quadratic_ohm_per_rad2 * math.pi
         if slope_at_pi <= 0.0:
-            raise ValueError(
-                "gain_quadratic_ohm_per_rad2 makes the resistance fall before pi rad: "
+            raise ScenarioError(
+                "flex.gain_quadratic_ohm_per_rad2: makes the resistance fall before pi rad: "
                 f"dR/db at pi = {slope_at_pi:g} ohm/rad"
             )
 
@@ -375,26 +384,6 @@ def plant_calibration_for(params: FlexSensorParams) -> FlexCalibration:
 # the surface vehicle (USV) that carries the feeder, and the waves (hardware.sim.usv)
 # ------------------------------------------------------------------------------------------
 
-WAVE_SPECTRA = ("jonswap", "pierson_moskowitz")
-
-
-def _check_record(prefix: str, obj: object) -> None:
-    """Every number of a flat record within its :data:`RANGES` entry ``prefix.name``
-    (integers where the default is one), strings and booleans by type."""
-    assert dataclasses.is_dataclass(obj)
-    for f in fields(obj):
-        value = getattr(obj, f.name)
-        key = f"{prefix}.{f.name}"
-        if dataclasses.is_dataclass(value):
-            continue
-        if isinstance(f.default, bool):
-            if not isinstance(value, bool):
-                raise ScenarioError(f"{key}: expected true or false, got {shown(value)}")
-        elif isinstance(f.default, str):
-            continue  # checked by the record against its choices
-        else:
-            check_number(key, value, integer=isinstance(f.default, int))
-
 
 @dataclass(frozen=True, slots=True)
 class WaveParams:
@@ -404,23 +393,20 @@ class WaveParams:
     ``significant_height_m = 0`` is calm water. The phases and the frequencies within their
     bins come from ``numpy.random.default_rng(seed)`` (independent of the sensor noise)."""
 
-    significant_height_m: float = 0.0
-    peak_period_s: float = 4.0
-    direction_rad: float = 0.0
+    significant_height_m: Annotated[float, Interval(ge=0.0, le=5.0)] = 0.0
+    peak_period_s: Annotated[float, Interval(ge=1.0, le=25.0)] = 4.0
+    direction_rad: Angle = 0.0
     spectrum: Literal["jonswap", "pierson_moskowitz"] = "jonswap"
-    peak_enhancement: float = 3.3  # JONSWAP gamma (1 = Pierson-Moskowitz)
-    components: int = 48
-    frequency_min_ratio: float = 0.5  # band sampled: [min, max] x the peak frequency
-    frequency_max_ratio: float = 3.0
-    seed: int = 0
+    # JONSWAP gamma (1 = Pierson-Moskowitz)
+    peak_enhancement: Annotated[float, Interval(ge=1.0, le=10.0)] = 3.3
+    components: Annotated[int, Interval(ge=1, le=1000)] = 48
+    # band sampled: [min, max] x the peak frequency
+    frequency_min_ratio: Annotated[float, Interval(ge=0.1, le=1.0)] = 0.5
+    frequency_max_ratio: Annotated[float, Interval(ge=1.0, le=10.0)] = 3.0
+    seed: Seed = 0
 
     def __post_init__(self) -> None:
-        _check_record("usv.waves", self)
-        if self.spectrum not in WAVE_SPECTRA:
-            raise ScenarioError(
-                f"usv.waves.spectrum: must be 'jonswap' or 'pierson_moskowitz', "
-                f"got {shown(self.spectrum)}"
-            )
+        scenario_values(WaveParams, self, "usv.waves")
         if self.frequency_min_ratio >= self.frequency_max_ratio:
             raise ScenarioError(
                 "usv.waves.frequency_min_ratio: must be < frequency_max_ratio "
@@ -445,45 +431,50 @@ class UsvParams:
     """
 
     # rigid body and added mass
-    mass_kg: float = 75.0
-    inertia_yaw_kg_m2: float = 18.75  # m (L/4)^2, L = 2 m
-    added_mass_surge_kg: float = 7.5
-    added_mass_sway_kg: float = 112.5
-    added_inertia_yaw_kg_m2: float = 31.9
+    mass_kg: Annotated[float, Interval(ge=1.0, le=1e5)] = 75.0
+    inertia_yaw_kg_m2: Annotated[float, Interval(ge=0.01, le=1e6)] = 18.75  # m (L/4)^2, L = 2 m
+    added_mass_surge_kg: Mass = 7.5
+    added_mass_sway_kg: Mass = 112.5
+    added_inertia_yaw_kg_m2: Annotated[float, Interval(ge=0.0, le=1e6)] = 31.9
     # damping: linear + quadratic, on the velocity through the water
-    damping_linear_surge_n_s_m: float = 20.0
-    damping_quadratic_surge_n_s2_m2: float = 20.0
-    damping_linear_sway_n_s_m: float = 200.0  # two hulls' lateral resistance
-    damping_quadratic_sway_n_s2_m2: float = 500.0
-    damping_linear_yaw_n_m_s_rad: float = 100.0
-    damping_quadratic_yaw_n_m_s2_rad2: float = 50.0
+    damping_linear_surge_n_s_m: Damping = 20.0
+    damping_quadratic_surge_n_s2_m2: Damping = 20.0
+    damping_linear_sway_n_s_m: Damping = 200.0  # two hulls' lateral resistance
+    damping_quadratic_sway_n_s2_m2: Damping = 500.0
+    damping_linear_yaw_n_m_s_rad: Damping = 100.0
+    damping_quadratic_yaw_n_m_s2_rad2: Damping = 50.0
     # actuation (two fixed propellers: surge force and yaw moment, no sway force)
-    thrust_max_forward_n: float = 240.0
-    thrust_max_reverse_n: float = 130.0
-    yaw_moment_max_n_m: float = 80.0
-    # the feeder's lever arm from the vessel's centre (body frame, z down); the stern
-    lever_arm_x_m: float = -0.9
-    lever_arm_y_m: float = 0.0
-    lever_arm_z_m: float = 0.0
-    heading_rad: float = 0.0  # at the start (0 = +x / north, clockwise)
+    thrust_max_forward_n: Annotated[float, Interval(ge=0.1, le=1e5)] = 240.0
+    thrust_max_reverse_n: Annotated[float, Interval(ge=0.0, le=1e5)] = 130.0
+    yaw_moment_max_n_m: Annotated[float, Interval(ge=0.01, le=1e5)] = 80.0
+    # the feeder's lever arm from the vessel's centre (body frame, z down); the stern; the
+    # feeder at or below the waterline
+    lever_arm_x_m: Annotated[float, Interval(ge=-10.0, le=10.0)] = -0.9
+    lever_arm_y_m: Annotated[float, Interval(ge=-10.0, le=10.0)] = 0.0
+    lever_arm_z_m: Annotated[float, Interval(ge=0.0, le=2.0)] = 0.0
+    heading_rad: Angle = 0.0  # at the start (0 = +x / north, clockwise)
     # the autopilot (go to a position at a bounded speed; station-keeping; hold)
-    cruise_speed_m_s: float = 1.0  # the bounded transit speed over ground
-    acceleration_max_m_s2: float = 0.3  # of the speed reference
-    position_gain_1_s: float = 0.4  # speed (m/s) per metre still to go
-    arrival_radius_m: float = 0.5  # transit -> station-keeping inside this distance
-    hold_radius_m: float = 1.5  # station-keeping -> transit again beyond this distance
-    station_speed_max_m_s: float = 0.3  # surge speed bound while station-keeping
-    heading_gain_1_s: float = 1.0  # yaw rate (rad/s) per radian of heading error
-    yaw_rate_max_rad_s: float = 0.4
-    speed_time_constant_s: float = 1.0
-    speed_integral_time_s: float = 4.0
-    yaw_rate_time_constant_s: float = 0.5
-    target_range_max_m: float = 2000.0  # targets farther from the origin are refused
+    cruise_speed_m_s: UpTo5 = 1.0  # the bounded transit speed over ground
+    acceleration_max_m_s2: UpTo5 = 0.3  # of the speed reference
+    position_gain_1_s: UpTo5 = 0.4  # speed (m/s) per metre still to go
+    # transit -> station-keeping inside this distance
+    arrival_radius_m: Annotated[float, Interval(ge=0.05, le=100.0)] = 0.5
+    # station-keeping -> transit again beyond this distance
+    hold_radius_m: Annotated[float, Interval(ge=0.1, le=500.0)] = 1.5
+    station_speed_max_m_s: UpTo5 = 0.3  # surge speed bound while station-keeping
+    # yaw rate (rad/s) per radian of heading error
+    heading_gain_1_s: Annotated[float, Interval(ge=0.01, le=20.0)] = 1.0
+    yaw_rate_max_rad_s: UpTo5 = 0.4
+    speed_time_constant_s: Annotated[float, Interval(ge=0.05, le=60.0)] = 1.0
+    speed_integral_time_s: Annotated[float, Interval(ge=0.1, le=1e4)] = 4.0
+    yaw_rate_time_constant_s: Annotated[float, Interval(ge=0.05, le=60.0)] = 0.5
+    # targets farther from the origin are refused
+    target_range_max_m: Annotated[float, Interval(ge=1.0, le=1e5)] = 2000.0
     tether_force: bool = True  # the tether's tension at the feeder acts on the vessel
     waves: WaveParams = field(default_factory=WaveParams)
 
     def __post_init__(self) -> None:
-        _check_record("usv", self)
+        scenario_values(UsvParams, self, "usv")
         if not isinstance(self.waves, WaveParams):
             raise ScenarioError(f"usv.waves: expected WaveParams, got {type(self.waves).__name__}")
         if self.arrival_radius_m >= self.hold_radius_m:
@@ -510,11 +501,45 @@ class UsvParams:
 # ------------------------------------------------------------------------------------------
 
 
+# Scripted ROV commands: what the vehicles take (RovModel.command refuses the rest at run time)
+SETPOINT_SPEED_MAX_M_S = 3.0
+COMMAND_DEPTH_MAX_M = 300.0
+SetpointSpeed = Annotated[float, Interval(ge=-SETPOINT_SPEED_MAX_M_S, le=SETPOINT_SPEED_MAX_M_S)]
+CommandDepth = Annotated[float, Interval(ge=0.0, le=COMMAND_DEPTH_MAX_M)]
+Thrust = Annotated[float, Interval(ge=-1.0, le=1.0)]  # RovThrust: a fraction of full thrust
+
+
+@dataclass(frozen=True, slots=True)
+class ScriptedSetpoint:
+    """The bounds of a scripted :class:`RovSetpoint` (its fields; a scenario file's defaults)."""
+
+    surge_speed_m_s: SetpointSpeed
+    depth_m: CommandDepth = 0.5
+    yaw_rad: Angle = 0.0
+    sway_speed_m_s: SetpointSpeed = 0.0
+
+    def command(self) -> RovSetpoint:
+        return RovSetpoint(self.surge_speed_m_s, self.depth_m, self.yaw_rad, self.sway_speed_m_s)
+
+
+@dataclass(frozen=True, slots=True)
+class ScriptedThrust:
+    """The bounds of a scripted :class:`RovThrust` (its fields and defaults)."""
+
+    surge: Thrust
+    yaw: Thrust = 0.0
+    sway: Thrust = 0.0
+    depth_m: CommandDepth | None = None
+
+    def command(self) -> RovThrust:
+        return RovThrust(self.surge, self.yaw, self.sway, self.depth_m)
+
+
 @dataclass(frozen=True, slots=True)
 class ScriptedCommand:
     """One scripted ROV command, applied when plant time reaches ``t_s``."""
 
-    t_s: float
+    t_s: NonNegative
     command: RovCommand
 
 
@@ -543,37 +568,42 @@ class PlantScenario:
     feeder_position_m: Vec3 = (0.0, 0.0, 0.0)
     feeder_velocity_m_s: Vec3 = (0.0, 0.0, 0.0)  # a moving feeder (surface vehicle)
     rov_position_m: Vec3 = (4.0, 0.0, 0.5)
-    rov_yaw_rad: float = 0.0
-    deployed_length_m: float = 10.0
-    vsystem_offset_m: float = 1.0  # cable from the ROV attachment to buoy B2
-    initial_gap_m: float = 0.2  # the V laid out at start (settles to the rest gap)
+    rov_yaw_rad: Angle = 0.0
+    deployed_length_m: Annotated[float, Interval(ge=0.5, le=1000.0)] = 10.0
+    # cable from the ROV attachment to buoy B2
+    vsystem_offset_m: Annotated[float, Interval(ge=0.0, le=100.0)] = 1.0
+    # the V laid out at start (settles to the rest gap)
+    initial_gap_m: Annotated[float, Interval(ge=0.01, le=10.0)] = 0.2
     slack_layout: Literal["vertical", "horizontal"] = "vertical"
     # hydrodynamics
-    cable_added_mass_coefficient: float = 1.0  # of the displaced water, applied isotropically
-    buoy_added_mass_coefficient: float = 0.5
-    ballast_added_mass_coefficient: float = 0.5
-    buoy_drag_area_m2: float | None = None  # None: Section 2.2 A = pi (L/2)^2 / 2, L = 29 mm
-    ballast_drag_area_m2: float | None = None  # None: same formula, L = 25 mm
+    cable_added_mass_coefficient: Coefficient = 1.0  # of the displaced water, isotropic
+    buoy_added_mass_coefficient: Coefficient = 0.5
+    ballast_added_mass_coefficient: Coefficient = 0.5
+    # None: Section 2.2 A = pi (L/2)^2 / 2, L = 29 mm (25 mm for the ballast)
+    buoy_drag_area_m2: DragArea | None = None
+    ballast_drag_area_m2: DragArea | None = None
     current_m_s: Vec3 = (0.0, 0.0, 0.0)
     current_schedule: tuple[CurrentPoint, ...] = ()  # overrides current_m_s when given
-    seabed_depth_m: float | None = None
-    seabed_friction: float = 0.5
+    seabed_depth_m: Annotated[float, Interval(ge=0.05, le=11000.0)] | None = None
+    seabed_friction: Coefficient = 0.5
     # discretisation and integration
-    fine_segment_m: float = 0.05  # over the V-system +- fine_margin_m
-    coarse_segment_m: float = 0.25  # elsewhere
-    fine_margin_m: float = 0.5
+    # over the V-system +- fine_margin_m, and elsewhere
+    fine_segment_m: Annotated[float, Interval(ge=0.005, le=1.0)] = 0.05
+    coarse_segment_m: Annotated[float, Interval(ge=0.005, le=5.0)] = 0.25
+    fine_margin_m: Annotated[float, Interval(ge=0.0, le=10.0)] = 0.5
     # tether substep: the largest stable one for 5 cm segments (explicit bending; 4 ms already
     # leaves a limit cycle on 25 m of uniform 5 cm); vehicle_dt_s / dt_s must be an integer
-    dt_s: float = 0.02 / 6
-    vehicle_dt_s: float = 0.02  # vehicle, feeder command, sensor and coupling step
+    dt_s: Annotated[float, Interval(ge=1e-5, le=0.01)] = 0.02 / 6
+    # vehicle, feeder command, sensor and coupling step
+    vehicle_dt_s: Annotated[float, Interval(ge=1e-4, le=0.05)] = 0.02
     # Newton iterations (tridiagonal solves) of the first projection per substep; the drag
     # step adds one more
-    constraint_iterations: int = 20
+    constraint_iterations: Annotated[int, Interval(ge=1, le=50)] = 20
     # the run
     feeder_initial: Literal["brake", "free", "pwm"] = "brake"
-    feeder_initial_pwm: float = 0.0
+    feeder_initial_pwm: Thrust = 0.0
     rov_script: tuple[ScriptedCommand, ...] = ()
-    seed: int = 0
+    seed: Seed = 0
 
     def __post_init__(self) -> None:
         validate_scenario(self)
@@ -587,194 +617,24 @@ class PlantScenario:
 # validation
 # ------------------------------------------------------------------------------------------
 
-_INF = math.inf
-# key -> (lo, hi), closed intervals: the declared range of every number of a scenario
-# (RovParams and FlexSensorParams check their own)
-RANGES: dict[str, tuple[float, float]] = {
-    "deployed_length_m": (0.5, 1000.0),
-    "vsystem_offset_m": (0.0, 100.0),
-    "initial_gap_m": (0.01, 10.0),
-    "rov_yaw_rad": (-2 * math.pi, 2 * math.pi),
-    "cable_added_mass_coefficient": (0.0, 2.0),
-    "buoy_added_mass_coefficient": (0.0, 2.0),
-    "ballast_added_mass_coefficient": (0.0, 2.0),
-    "buoy_drag_area_m2": (0.0, 1.0),
-    "ballast_drag_area_m2": (0.0, 1.0),
-    "seabed_depth_m": (0.05, 11000.0),
-    "seabed_friction": (0.0, 2.0),
-    "fine_segment_m": (0.005, 1.0),
-    "coarse_segment_m": (0.005, 5.0),
-    "fine_margin_m": (0.0, 10.0),
-    "dt_s": (1e-5, 0.01),
-    "vehicle_dt_s": (1e-4, 0.05),
-    "constraint_iterations": (1, 50),
-    "feeder_initial_pwm": (-1.0, 1.0),
-    "seed": (0, 2**63 - 1),
-    # nested tables
-    "motor.time_constant_s": (1e-3, 10.0),
-    "motor.stall_force_n": (0.01, 1e4),
-    "motor.torque_constant_n_m_a": (1e-4, 100.0),
-    "motor.no_load_current_a": (0.0, 100.0),
-    "motor.supply_voltage_v": (1.0, 100.0),
-    "motor.supply_resistance_ohm": (0.0, 10.0),
-    "motor.feedback_rate_hz": (1.0, 1000.0),
-    "motor.backdrive_coulomb_n": (0.0, 1e4),
-    "motor.backdrive_viscous_n_s_m": (0.0, 1e4),
-    "tether.diameter_m": (1e-4, 0.1),
-    "tether.drag_coefficient": (0.0, 5.0),
-    "tether.tangential_drag_coefficient": (0.0, 1.0),
-    "tether.joint_stiffness_n_m_rad": (0.0, 10.0),
-    "tether.flexural_rigidity_n_m2": (0.0, 10.0),
-    "tether.bending_damping_n_m2_s": (0.0, 10.0),
-    "tether.net_weight_n_m": (-10.0, 10.0),
-    "tether.breaking_strength_n": (1.0, 1e6),
-    "buoy.width_m": (1e-3, 1.0),
-    "buoy.depth_m": (1e-3, 1.0),
-    "buoy.length_m": (1e-3, 1.0),
-    "buoy.foam_density_kg_m3": (1.0, 999.0),
-    "buoy.drag_coefficient": (0.0, 5.0),
-    "buoy.volume_m3": (1e-7, 0.1),
-    "ballast.mass_kg": (1e-4, 100.0),
-    "ballast.diameter_m": (1e-3, 1.0),
-    "ballast.drag_coefficient": (0.0, 5.0),
-    "water.density_kg_m3": (900.0, 1100.0),
-    "water.viscosity_pa_s": (1e-4, 1e-2),
-    "water.gravity_m_s2": (9.0, 10.0),
-    "vsystem.arm_length_m": (0.05, 5.0),
-    "vsystem.t1c_n": (0.0, 100.0),
-    "vsystem.depth_offset_m": (0.0, 100.0),
-    "kinematic.surge_accel_m_s2": (1e-3, 20.0),
-    "kinematic.max_speed_m_s": (0.01, 5.0),
-    "kinematic.heave_speed_m_s": (0.0, 5.0),
-    "kinematic.yaw_rate_rad_s": (0.0, 10.0),
-    "kinematic.attachment_x_m": (-2.0, 2.0),
-    "kinematic.attachment_y_m": (-2.0, 2.0),
-    "kinematic.attachment_z_m": (-2.0, 2.0),
-    "usv.mass_kg": (1.0, 1e5),
-    "usv.inertia_yaw_kg_m2": (0.01, 1e6),
-    "usv.added_mass_surge_kg": (0.0, 1e5),
-    "usv.added_mass_sway_kg": (0.0, 1e5),
-    "usv.added_inertia_yaw_kg_m2": (0.0, 1e6),
-    "usv.damping_linear_surge_n_s_m": (0.0, 1e5),
-    "usv.damping_quadratic_surge_n_s2_m2": (0.0, 1e5),
-    "usv.damping_linear_sway_n_s_m": (0.0, 1e5),
-    "usv.damping_quadratic_sway_n_s2_m2": (0.0, 1e5),
-    "usv.damping_linear_yaw_n_m_s_rad": (0.0, 1e5),
-    "usv.damping_quadratic_yaw_n_m_s2_rad2": (0.0, 1e5),
-    "usv.thrust_max_forward_n": (0.1, 1e5),
-    "usv.thrust_max_reverse_n": (0.0, 1e5),
-    "usv.yaw_moment_max_n_m": (0.01, 1e5),
-    "usv.lever_arm_x_m": (-10.0, 10.0),
-    "usv.lever_arm_y_m": (-10.0, 10.0),
-    "usv.lever_arm_z_m": (0.0, 2.0),  # the feeder at or below the waterline
-    "usv.heading_rad": (-2 * math.pi, 2 * math.pi),
-    "usv.cruise_speed_m_s": (0.01, 5.0),
-    "usv.acceleration_max_m_s2": (0.01, 5.0),
-    "usv.position_gain_1_s": (0.01, 5.0),
-    "usv.arrival_radius_m": (0.05, 100.0),
-    "usv.hold_radius_m": (0.1, 500.0),
-    "usv.station_speed_max_m_s": (0.01, 5.0),
-    "usv.heading_gain_1_s": (0.01, 20.0),
-    "usv.yaw_rate_max_rad_s": (0.01, 5.0),
-    "usv.speed_time_constant_s": (0.05, 60.0),
-    "usv.speed_integral_time_s": (0.1, 1e4),
-    "usv.yaw_rate_time_constant_s": (0.05, 60.0),
-    "usv.target_range_max_m": (1.0, 1e5),
-    "usv.waves.significant_height_m": (0.0, 5.0),
-    "usv.waves.peak_period_s": (1.0, 25.0),
-    "usv.waves.direction_rad": (-2 * math.pi, 2 * math.pi),
-    "usv.waves.peak_enhancement": (1.0, 10.0),
-    "usv.waves.components": (1, 1000),
-    "usv.waves.frequency_min_ratio": (0.1, 1.0),
-    "usv.waves.frequency_max_ratio": (1.0, 10.0),
-    "usv.waves.seed": (0, 2**63 - 1),
-}
-
-
-# Scripted ROV commands: what the vehicles take (RovModel.command refuses the rest at run time)
-SETPOINT_SPEED_MAX_M_S = 3.0
-COMMAND_DEPTH_MAX_M = 300.0
-COMMAND_RANGES: dict[str, tuple[float, float]] = {
-    "surge_speed_m_s": (-SETPOINT_SPEED_MAX_M_S, SETPOINT_SPEED_MAX_M_S),
-    "sway_speed_m_s": (-SETPOINT_SPEED_MAX_M_S, SETPOINT_SPEED_MAX_M_S),
-    "depth_m": (0.0, COMMAND_DEPTH_MAX_M),
-    "yaw_rad": (-2 * math.pi, 2 * math.pi),
-    "surge": (-1.0, 1.0),  # RovThrust: fractions of full thrust
-    "yaw": (-1.0, 1.0),
-    "sway": (-1.0, 1.0),
-}
-
-
-def check_number(
-    key: str,
-    value: object,
-    integer: bool = False,
-    limits: tuple[float, float] | None = None,
-) -> float:
-    """``value`` as a float if it is a number (not a boolean), finite, an integer when asked,
-    and within ``limits`` (default: its range in :data:`RANGES`, if any); else
-    :class:`ScenarioError` naming ``key``."""
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ScenarioError(f"{key}: expected a number, got {shown(value)}")
-    if integer and not isinstance(value, int):
-        raise ScenarioError(f"{key}: expected an integer, got {shown(value)}")
-    if isinstance(value, float) and not math.isfinite(value):
-        raise ScenarioError(f"{key}: must be finite, got {value!r}")
-    lo, hi = limits if limits is not None else RANGES.get(key, (-_INF, _INF))
-    if not lo <= value <= hi:  # exact for integers of any size
-        raise ScenarioError(f"{key}: must be in [{lo:g}, {hi:g}], got {shown(value)}")
-    try:
-        return float(value)
-    except OverflowError:  # an integer beyond any float
-        raise ScenarioError(f"{key}: must be finite, got {shown(value)}") from None
-
-
-def check_vec(key: str, value: object) -> Vec3:
-    if not isinstance(value, tuple | list) or len(value) != 3:
-        raise ScenarioError(f"{key}: expected 3 numbers [x, y, z], got {shown(value)}")
-    return typing.cast(Vec3, tuple(check_number(f"{key}[{i}]", v) for i, v in enumerate(value)))
-
-
-def _check_params(prefix: str, obj: object) -> None:
-    if obj is None or not dataclasses.is_dataclass(obj):
-        return
-    for f in dataclasses.fields(obj):
-        value = getattr(obj, f.name)
-        key = f"{prefix}.{f.name}"
-        if dataclasses.is_dataclass(value):
-            _check_params(f.name, value)
-        elif isinstance(value, bool) or value is None or isinstance(value, str):
-            continue
-        elif isinstance(value, int | float):
-            check_number(key, value, integer=isinstance(value, int))
-
 
 def validate_scenario(s: PlantScenario) -> None:
     """Raise :class:`ScenarioError` naming the first bad key."""
-    for name in (
-        "deployed_length_m",
-        "vsystem_offset_m",
-        "initial_gap_m",
-        "rov_yaw_rad",
-        "cable_added_mass_coefficient",
-        "buoy_added_mass_coefficient",
-        "ballast_added_mass_coefficient",
-        "seabed_friction",
-        "fine_segment_m",
-        "coarse_segment_m",
-        "fine_margin_m",
-        "dt_s",
-        "vehicle_dt_s",
-        "feeder_initial_pwm",
+    scenario_values(PlantScenario, s, "")
+    vs = s.vsystem
+    for prefix, cls, record in (
+        ("motor", FeederMotorParams, s.motor),
+        ("feeder", FeederParams, s.feeder),
+        ("kinematic", KinematicVehicleParams, s.kinematic),
+        ("vsystem", VSystemParams, vs),
+        ("tether", TetherParams, vs.tether),
+        ("buoy", BuoyParams, vs.buoy),
+        ("ballast", BallastParams, vs.ballast),
+        ("water", WaterParams, vs.water),
     ):
-        check_number(name, getattr(s, name))
-    for name in ("buoy_drag_area_m2", "ballast_drag_area_m2", "seabed_depth_m"):
-        if getattr(s, name) is not None:
-            check_number(name, getattr(s, name))
-    check_number("constraint_iterations", s.constraint_iterations, integer=True)
-    check_number("seed", s.seed, integer=True)
-    for name in ("feeder_position_m", "feeder_velocity_m_s", "rov_position_m", "current_m_s"):
-        check_vec(name, getattr(s, name))
+        if not isinstance(record, cls):
+            raise ScenarioError(f"{prefix}: expected {cls.__name__}, got {type(record).__name__}")
+        scenario_values(cls, record, prefix)
     if s.feeder_position_m[2] < 0.0:
         raise ScenarioError("feeder_position_m[2]: must be >= 0 (z is down, surface at 0)")
     if s.rov_position_m[2] < 0.0:
@@ -784,17 +644,7 @@ def validate_scenario(s: PlantScenario) -> None:
     n_sub = s.vehicle_dt_s / s.dt_s
     if abs(n_sub - round(n_sub)) > 1e-6 or round(n_sub) < 1:
         raise ScenarioError("vehicle_dt_s: must be a whole multiple of dt_s")
-    if s.vehicle not in ("kinematic", "rov"):
-        raise ScenarioError(f"vehicle: must be 'kinematic' or 'rov', got {shown(s.vehicle)}")
-    if s.slack_layout not in ("vertical", "horizontal"):
-        raise ScenarioError(
-            f"slack_layout: must be 'vertical' or 'horizontal', got {shown(s.slack_layout)}"
-        )
-    if s.feeder_initial not in ("brake", "free", "pwm"):
-        raise ScenarioError(
-            f"feeder_initial: must be 'brake', 'free' or 'pwm', got {shown(s.feeder_initial)}"
-        )
-    ell = s.vsystem.arm_length_m
+    ell = vs.arm_length_m
     if s.compliant:
         needed = s.vsystem_offset_m + 2.0 * ell + 2.0 * s.coarse_segment_m
         if s.deployed_length_m < needed:
@@ -820,36 +670,52 @@ def validate_scenario(s: PlantScenario) -> None:
             )
     if s.flex is not None and not isinstance(s.flex, FlexSensorParams):
         raise ScenarioError(f"flex: expected FlexSensorParams or None, got {type(s.flex).__name__}")
-    for prefix, obj in (
-        ("motor", s.motor),
-        ("feeder", s.feeder),
-        ("kinematic", s.kinematic),
-        ("vsystem", s.vsystem),
-    ):
-        _check_params(prefix, obj)
-    last = -_INF
+    last = -math.inf
     for i, sc in enumerate(s.rov_script):
-        t = check_number(f"rov_script[{i}].t_s", sc.t_s)
-        if t < 0.0 or t < last:
-            raise ScenarioError(f"rov_script[{i}].t_s: must be >= 0 and non-decreasing")
-        last = t
-        _check_command(f"rov_script[{i}]", sc.command)
-    last = -_INF
+        key = f"rov_script[{i}]"
+        scenario_values(ScriptedCommand, sc, key)
+        if sc.t_s < last:
+            raise ScenarioError(f"{key}.t_s: must be non-decreasing")
+        last = sc.t_s
+        if isinstance(sc.command, RovSetpoint):
+            scenario_values(ScriptedSetpoint, sc.command, key)
+        elif isinstance(sc.command, RovThrust):
+            scenario_values(ScriptedThrust, sc.command, key)
+        else:
+            kind = type(sc.command).__name__
+            raise ScenarioError(f"{key}: expected RovSetpoint or RovThrust, got {kind}")
+    last = -math.inf
     for i, cp in enumerate(s.current_schedule):
-        t = check_number(f"current_schedule[{i}].t_s", cp.t_s)
-        if t < last:
+        scenario_values(CurrentPoint, cp, f"current_schedule[{i}]")
+        if cp.t_s < last:
             raise ScenarioError(f"current_schedule[{i}].t_s: must be non-decreasing")
-        last = t
-        check_vec(f"current_schedule[{i}].current_m_s", cp.current_m_s)
+        last = cp.t_s
 
 
-def _check_command(key: str, cmd: object) -> None:
-    """A scripted command's numbers within :data:`COMMAND_RANGES`."""
-    if isinstance(cmd, RovSetpoint):
-        names: tuple[str, ...] = ("surge_speed_m_s", "depth_m", "yaw_rad", "sway_speed_m_s")
-    elif isinstance(cmd, RovThrust):
-        names = ("surge", "yaw", "sway") + (() if cmd.depth_m is None else ("depth_m",))
-    else:
-        raise ScenarioError(f"{key}: expected RovSetpoint or RovThrust, got {type(cmd).__name__}")
-    for name in names:
-        check_number(f"{key}.{name}", getattr(cmd, name), limits=COMMAND_RANGES[name])
+# The records of a scenario file, by the table that holds them ("" the top level); the feeder's
+# bounds are the core's (declared_bounds(FeederParams)), worded as the core words them.
+SCENARIO_RECORDS: dict[str, type[Any]] = {
+    "": PlantScenario,
+    "motor": FeederMotorParams,
+    "kinematic": KinematicVehicleParams,
+    "rov": RovParams,
+    "flex": FlexSensorParams,
+    "usv": UsvParams,
+    "usv.waves": WaveParams,
+    "vsystem": VSystemParams,
+    "tether": TetherParams,
+    "buoy": BuoyParams,
+    "ballast": BallastParams,
+    "water": WaterParams,
+}
+
+# key -> (lo, hi) of every number of a scenario whose declared bound has both ends, read from
+# the fields' metadata (for messages, docs and tests; the fields are the one declaration)
+RANGES: MappingProxyType[str, tuple[float, float]] = MappingProxyType(
+    {
+        f"{prefix}.{name}" if prefix else name: (b.lo, b.hi)
+        for prefix, cls in SCENARIO_RECORDS.items()
+        for name, b in value_bounds(cls).items()
+        if b.lo is not None and b.hi is not None
+    }
+)

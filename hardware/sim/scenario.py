@@ -1,20 +1,27 @@
 """Plant scenarios: the presets of the paper's Section 3.3 and of the evaluation, and a TOML
 loader that names the bad key and its allowed range. The parameter records themselves
-(:class:`PlantScenario` and its parts) and their validation are in :mod:`hardware.sim.params`.
+(:class:`PlantScenario` and its parts) and their declared bounds are in
+:mod:`hardware.sim.params`; each table of a file is checked against its record's with pydantic
+(:func:`hardware.sim.params.scenario_values`).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import re
-import typing
 from pathlib import Path
 from typing import Any
 
-from controller.config import check_declared
-from controller.params import BallastParams, BuoyParams, FeederParams, TetherParams, WaterParams
-from controller.signals import RovCommand, RovSetpoint, RovThrust
+from controller.params import (
+    BallastParams,
+    BuoyParams,
+    FeederParams,
+    TetherParams,
+    VSystemParams,
+    WaterParams,
+)
+from controller.signals import RovCommand, RovSetpoint
 from controller.tomlfile import TomlFileError, parse_toml
+from hardware.records import shown
 from hardware.sim.params import (
     CurrentPoint,
     FeederMotorParams,
@@ -24,11 +31,11 @@ from hardware.sim.params import (
     RovParams,
     ScenarioError,
     ScriptedCommand,
+    ScriptedSetpoint,
+    ScriptedThrust,
     UsvParams,
     WaveParams,
-    check_number,
-    check_vec,
-    shown,
+    scenario_values,
 )
 
 # PlantScenario, RovParams, ScenarioError and ScriptedCommand come from hardware.sim.params and
@@ -89,142 +96,65 @@ def evaluation(**changes: Any) -> PlantScenario:
 # TOML
 # ------------------------------------------------------------------------------------------
 
-_TABLES: dict[str, type] = {
+# the tables of a scenario file and the records they build (the V-system's go in vsystem)
+_TABLES: dict[str, type[Any]] = {
     "motor": FeederMotorParams,
     "feeder": FeederParams,
     "kinematic": KinematicVehicleParams,
+    "rov": RovParams,
+    "flex": FlexSensorParams,
+}
+_VSYSTEM_TABLES: dict[str, type[Any]] = {
     "tether": TetherParams,
     "buoy": BuoyParams,
     "ballast": BallastParams,
     "water": WaterParams,
-    "rov": RovParams,
-    "flex": FlexSensorParams,
 }
-_VSYSTEM_SCALARS = ("arm_length_m", "t1c_n", "depth_offset_m")
 
 
-def _build(table: str, cls: type, data: object) -> Any:
-    if not isinstance(data, dict):
-        raise ScenarioError(f"[{table}]: expected a table")
-    names = {f.name: f for f in dataclasses.fields(cls)}
-    kwargs: dict[str, Any] = {}
-    hints = typing.get_type_hints(cls)
-    for key, value in data.items():
-        full = f"{table}.{_name(key)}"
-        if key not in names:
-            raise ScenarioError(f"{full}: unknown key (allowed: {', '.join(sorted(names))})")
-        hint = hints.get(key)
-        default = names[key].default
-        if isinstance(default, bool) or hint is bool:
-            if not isinstance(value, bool):
-                raise ScenarioError(f"{full}: expected true or false, got {shown(value)}")
-        elif isinstance(default, str):
-            if not isinstance(value, str):
-                raise ScenarioError(f"{full}: expected a string, got {shown(value)}")
-        elif isinstance(default, int) and not isinstance(default, bool):
-            check_number(full, value, integer=True)
-        elif isinstance(default, float) or default is None:
-            check_number(full, value)
-            value = float(value)
-        kwargs[key] = value
-    try:
-        record = cls(**kwargs)
-        if cls is FeederParams:  # plain physical parameters: bounds declared on the class,
-            check_declared(record, f"{table}.")  # checked as ControllerConfig checks its feeder
-        return record
-    except (TypeError, ValueError) as exc:
-        raise ScenarioError(f"[{table}]: {exc}") from exc
+def _record(cls: type[Any], data: object, table: str) -> Any:
+    """The record of table ``table`` (its defaults where the file is silent)."""
+    return cls(**scenario_values(cls, data, table))
 
 
 def _usv(data: object) -> UsvParams:
     """``[usv]`` (the feeder on a surface vehicle, issue 14) and its ``[usv.waves]``."""
     if not isinstance(data, dict):
         raise ScenarioError("[usv]: expected a table")
-    usv = _build("usv", UsvParams, {k: v for k, v in data.items() if k != "waves"})
-    if "waves" in data:
-        waves = _build("usv.waves", WaveParams, data["waves"])
-        try:
-            usv = dataclasses.replace(usv, waves=waves)
-        except ValueError as exc:  # pragma: no cover - the parts were valid on their own
-            raise ScenarioError(f"[usv]: {exc}") from exc
-    return typing.cast(UsvParams, usv)
+    table = dict(data)
+    waves = table.pop("waves", None)
+    values = scenario_values(UsvParams, table, "usv")
+    if waves is not None:
+        values["waves"] = _record(WaveParams, waves, "usv.waves")
+    return UsvParams(**values)
 
 
 def _command(i: int, entry: object) -> ScriptedCommand:
     key = f"rov_script[{i}]"
     if not isinstance(entry, dict) or "t_s" not in entry:
         raise ScenarioError(f"{key}: expected a table with t_s and a command")
-    t = check_number(f"{key}.t_s", entry["t_s"])
-    rest = {k: v for k, v in entry.items() if k != "t_s"}
-    for k, v in rest.items():
-        check_number(f"{key}.{_name(k)}", v)  # the ranges: validate_scenario (COMMAND_RANGES)
-    try:
-        if "surge_speed_m_s" in rest:
-            allowed = {"surge_speed_m_s", "depth_m", "yaw_rad", "sway_speed_m_s"}
-            bad = set(rest) - allowed
-            if bad:
-                raise ScenarioError(f"{key}.{_name(sorted(bad)[0])}: unknown key for a set-point")
-            cmd: RovCommand = RovSetpoint(
-                surge_speed_m_s=float(rest["surge_speed_m_s"]),
-                depth_m=float(rest.get("depth_m", 0.5)),
-                yaw_rad=float(rest.get("yaw_rad", 0.0)),
-                sway_speed_m_s=float(rest.get("sway_speed_m_s", 0.0)),
-            )
-        elif "surge" in rest:
-            allowed = {"surge", "yaw", "sway", "depth_m"}
-            bad = set(rest) - allowed
-            if bad:
-                raise ScenarioError(
-                    f"{key}.{_name(sorted(bad)[0])}: unknown key for a thrust command"
-                )
-            depth = rest.get("depth_m")
-            cmd = RovThrust(
-                surge=float(rest["surge"]),
-                yaw=float(rest.get("yaw", 0.0)),
-                sway=float(rest.get("sway", 0.0)),
-                depth_m=None if depth is None else float(depth),
-            )
-        else:
-            raise ScenarioError(f"{key}: needs surge_speed_m_s (set-point) or surge (thrust)")
-    except TypeError as exc:  # pragma: no cover - defensive
-        raise ScenarioError(f"{key}: {exc}") from exc
-    return ScriptedCommand(t, cmd)
+    rest = dict(entry)
+    t_s = scenario_values(ScriptedCommand, {"t_s": rest.pop("t_s")}, key)["t_s"]
+    if "surge_speed_m_s" in rest:
+        cmd: RovCommand = _record(ScriptedSetpoint, rest, key).command()
+    elif "surge" in rest:
+        cmd = _record(ScriptedThrust, rest, key).command()
+    else:
+        raise ScenarioError(f"{key}: needs surge_speed_m_s (set-point) or surge (thrust)")
+    return ScriptedCommand(t_s, cmd)
 
 
-_TOP_SCALARS = {
-    f.name
-    for f in dataclasses.fields(PlantScenario)
-    if f.name
-    not in (
-        "vsystem",
-        "feeder",
-        "motor",
-        "kinematic",
-        "rov",
-        "flex",
-        "usv",
-        "rov_script",
-        "current_schedule",
-    )
-}
-
-
-_BARE_KEY = re.compile(r"[A-Za-z0-9_-]{1,64}")
-
-
-def _name(key: object) -> str:
-    """A TOML key as a message shows it: bare when it is a short plain name, else quoted and
-    cut (a key may hold a line break or 100 kB)."""
-    return key if isinstance(key, str) and _BARE_KEY.fullmatch(key) else shown(key)
+def _list(key: str, value: object, what: str) -> list[Any]:
+    if not isinstance(value, list):
+        raise ScenarioError(f"{key}: expected {what}")
+    return value
 
 
 def scenario_from_dict(data: dict[str, Any], base: PlantScenario | None = None) -> PlantScenario:
     """Build a scenario from a parsed TOML document (tables as in :data:`_TABLES`)."""
     base = base if base is not None else PlantScenario()
-    changes: dict[str, Any] = {}
-    vs = base.vsystem
-    vs_changes: dict[str, Any] = {}
-    preset = data.get("preset")
+    rest = dict(data)
+    preset = rest.pop("preset", None)
     if preset is not None:
         if preset not in ("section_3_3", "evaluation", "default"):
             raise ScenarioError(
@@ -234,67 +164,24 @@ def scenario_from_dict(data: dict[str, Any], base: PlantScenario | None = None) 
             base = section_3_3()
         elif preset == "evaluation":
             base = evaluation()
-        vs = base.vsystem
-    for key, value in data.items():
-        if key == "preset":
-            continue
-        if key in ("tether", "buoy", "ballast", "water"):
-            vs_changes[key] = _build(key, _TABLES[key], value)
-        elif key == "vsystem":
-            if not isinstance(value, dict):
-                raise ScenarioError("[vsystem]: expected a table")
-            for k, v in value.items():
-                if k not in _VSYSTEM_SCALARS:
-                    raise ScenarioError(
-                        f"vsystem.{_name(k)}: unknown key (allowed: {', '.join(_VSYSTEM_SCALARS)})"
-                    )
-                vs_changes[k] = check_number(f"vsystem.{k}", v)
-        elif key in ("motor", "feeder", "kinematic", "rov", "flex"):
-            changes[key] = _build(key, _TABLES[key], value)
-        elif key == "usv":
-            changes[key] = _usv(value)
-        elif key == "rov_script":
-            if not isinstance(value, list):
-                raise ScenarioError("rov_script: expected an array of tables [[rov_script]]")
-            changes[key] = tuple(_command(i, e) for i, e in enumerate(value))
-        elif key == "current_schedule":
-            if not isinstance(value, list):
-                raise ScenarioError("current_schedule: expected [[current_schedule]] tables")
-            pts = []
-            for i, e in enumerate(value):
-                if not isinstance(e, dict) or set(e) != {"t_s", "current_m_s"}:
-                    raise ScenarioError(f"current_schedule[{i}]: needs exactly t_s, current_m_s")
-                pts.append(
-                    CurrentPoint(
-                        check_number(f"current_schedule[{i}].t_s", e["t_s"]),
-                        check_vec(f"current_schedule[{i}].current_m_s", e["current_m_s"]),
-                    )
-                )
-            changes[key] = tuple(pts)
-        elif key in _TOP_SCALARS:
-            default = getattr(base, key)
-            if isinstance(default, tuple):
-                changes[key] = check_vec(key, value)
-            elif isinstance(default, bool):
-                if not isinstance(value, bool):
-                    raise ScenarioError(f"{key}: expected true or false, got {shown(value)}")
-                changes[key] = value
-            elif isinstance(default, str):
-                if not isinstance(value, str):
-                    raise ScenarioError(f"{key}: expected a string, got {shown(value)}")
-                changes[key] = value
-            elif key in ("constraint_iterations", "seed"):
-                changes[key] = int(check_number(key, value, integer=True))
-            else:
-                changes[key] = check_number(key, value)
-        else:
-            raise ScenarioError(f"{_name(key)}: unknown key")
-    if vs_changes:
-        changes["vsystem"] = dataclasses.replace(vs, **vs_changes)
-    try:
-        return dataclasses.replace(base, **changes)
-    except TypeError as exc:  # pragma: no cover - defensive
-        raise ScenarioError(str(exc)) from exc
+    changes = {k: _record(cls, rest.pop(k), k) for k, cls in _TABLES.items() if k in rest}
+    vs = {k: _record(cls, rest.pop(k), k) for k, cls in _VSYSTEM_TABLES.items() if k in rest}
+    if "vsystem" in rest:
+        vs.update(scenario_values(VSystemParams, rest.pop("vsystem"), "vsystem"))
+    if vs:
+        changes["vsystem"] = dataclasses.replace(base.vsystem, **vs)
+    if "usv" in rest:
+        changes["usv"] = _usv(rest.pop("usv"))
+    if "rov_script" in rest:
+        script = _list("rov_script", rest.pop("rov_script"), "an array of tables [[rov_script]]")
+        changes["rov_script"] = tuple(_command(i, e) for i, e in enumerate(script))
+    if "current_schedule" in rest:
+        points = _list("current_schedule", rest.pop("current_schedule"), "[[current_schedule]]")
+        changes["current_schedule"] = tuple(
+            _record(CurrentPoint, e, f"current_schedule[{i}]") for i, e in enumerate(points)
+        )
+    changes.update(scenario_values(PlantScenario, rest, ""))
+    return dataclasses.replace(base, **changes)
 
 
 def load_scenario(path: str | Path) -> PlantScenario:
@@ -308,8 +195,6 @@ def load_scenario(path: str | Path) -> PlantScenario:
         raise ScenarioError(f"{p}: cannot read ({exc.strerror})") from exc
     except TomlFileError as exc:
         raise ScenarioError(str(exc)) from exc
-    except ValueError as exc:  # tomllib's own, e.g. an integer of more than 4300 digits
-        raise ScenarioError(f"{p}: not valid TOML: {' '.join(str(exc).split())}") from exc
     try:
         return scenario_from_dict(data)
     except ScenarioError as exc:
