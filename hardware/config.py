@@ -4,8 +4,11 @@ Every key is checked; an error names the file and the key (``rig.toml: feeder.wa
 must be an integer in 50..5000, got 10``), any bad file (unreadable, huge, not UTF-8, not TOML,
 nested too deeply) is one line naming it, never a traceback. Numbers must be finite numbers of
 the right type (``"3"`` is not a number, ``true`` is not one either). Unknown keys are errors too
-(a typo must not silently fall back to a default). See docs/feeder-protocol.md ("Rig
-configuration") for an annotated example::
+(a typo must not silently fall back to a default). Each table is checked by pydantic against the
+bounds declared on its record's fields (hardware.records); the feeder's geometry and board
+limits, the loop rate and the lengths use the core's own declarations (controller/params.py,
+controller/config.py), so the rig file refuses exactly what the core would. See
+docs/feeder-protocol.md ("Rig configuration") for an annotated example::
 
     [feeder]
     port = "/dev/serial/by-id/usb-tetherctl_feeder-if00"   # or a pty, or a pyserial URL
@@ -58,46 +61,65 @@ configuration") for an annotated example::
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
+from annotated_types import Interval, Len
+from pydantic import StringConstraints
+
+from controller.config import Bound, Length, LoopRate, MaxLength
+from controller.params import BoardCurrent, BoardSupply, FeederLineSpeed, TicksPerRev, WheelRadius
 from controller.tomlfile import MAX_TOML_BYTES, TomlFileError, parse_toml
 from hardware import framing
 from hardware.ardusub import parse_signing_key, validate_url
 from hardware.geo import MAX_RANGE_M
+from hardware.records import Problem, RecordError, check, key_name, shown
 
 
 class ConfigError(ValueError):
     """A bad rig configuration; the message starts with the offending key."""
 
 
+# The rig file's own bounds (the feeder's facts, the loop rate and the lengths are the core's).
+Text = Annotated[str, StringConstraints(strip_whitespace=True, min_length=1)]  # not blank
+Baud = Literal[9600, 19200, 38400, 57600, 115200, 230400, 460800, 500000, 921600, 1000000, 2000000]
+MavlinkId = Annotated[int, Interval(ge=1, le=255)]  # a system or component id
+HeartbeatTimeout = Annotated[float, Interval(ge=0.5, le=30.0)]
+Resistance = Annotated[float, Interval(ge=10.0, le=1e7)]
+MAX_SERVOS = 16
+InitialMode = Literal["hold", "gap", "length", "passive_slack", "passive_taut"]
+
+
 @dataclass(frozen=True, slots=True)
 class FeederLinkConfig:
-    port: str
-    baudrate: int = 115200
-    watchdog_ms: int = framing.DEFAULT_WATCHDOG_MS
-    report_hz: int = 50
-    wheel_radius_m: float = 0.04
-    ticks_per_rev: int = 2048
-    max_line_speed_m_s: float = 1.2
+    port: Text
+    baudrate: Baud = 115200
+    watchdog_ms: Annotated[
+        int, Interval(ge=framing.WATCHDOG_MS_RANGE[0], le=framing.WATCHDOG_MS_RANGE[1])
+    ] = framing.DEFAULT_WATCHDOG_MS
+    report_hz: Annotated[
+        int, Interval(ge=framing.RATE_HZ_RANGE[0], le=framing.RATE_HZ_RANGE[1])
+    ] = 50
+    wheel_radius_m: WheelRadius = 0.04
+    ticks_per_rev: TicksPerRev = 2048
+    max_line_speed_m_s: FeederLineSpeed = 1.2
     # the board's own limits: feedback beyond them is implausible (judged by the core)
-    max_current_a: float = 8.0
-    min_supply_v: float = 10.5
+    max_current_a: BoardCurrent = 8.0
+    min_supply_v: BoardSupply = 10.5
 
 
 @dataclass(frozen=True, slots=True)
 class VehicleLinkConfig:
-    mavlink: str
-    target_system: int | None = None
-    target_component: int | None = None
-    source_system: int | None = None  # None: adopt the detected vehicle's system id
-    heartbeat_timeout_s: float = 2.0
-    full_thrust_speed_m_s: float = 1.0
-    servo_surge_weights: tuple[float, ...] | None = None
+    mavlink: Text
+    target_system: MavlinkId | None = None
+    target_component: MavlinkId | None = None
+    source_system: MavlinkId | None = None  # None: adopt the detected vehicle's system id
+    heartbeat_timeout_s: HeartbeatTimeout = 2.0
+    full_thrust_speed_m_s: Annotated[float, Interval(ge=0.05, le=5.0)] = 1.0
+    servo_surge_weights: Annotated[tuple[float, ...], Len(1, MAX_SERVOS)] | None = None
     # MAVLink 2 signing secret (32 bytes) or None; never in a repr, a log or an error
     signing_key: bytes | None = field(default=None, repr=False)
 
@@ -105,38 +127,47 @@ class VehicleLinkConfig:
 @dataclass(frozen=True, slots=True)
 class FlexLinkConfig:
     source: Literal["mavlink", "serial"] = "mavlink"
-    port: str | None = None
-    baudrate: int = 115200
-    adc_max: int = 4095
+    port: Text | None = None
+    baudrate: Baud = 115200
+    adc_max: Annotated[int, Interval(ge=255, le=2**24 - 1)] = 4095
     calibration: Path | None = None
     # the voltage divider and the centring of Section 4.1 (docs/flex-sensor.md, step 2)
-    supply_v: float = 3.3
-    divider_resistance_ohm: float = 10_000.0
-    reference_resistance_ohm: float = 10_000.0
+    supply_v: Annotated[float, Interval(ge=0.5, le=30.0)] = 3.3
+    divider_resistance_ohm: Resistance = 10_000.0
+    reference_resistance_ohm: Resistance = 10_000.0
 
 
 @dataclass(frozen=True, slots=True)
 class RigControllerConfig:
-    loop_hz: float = 25.0
-    initial_length_m: float = 10.0
-    initial_mode: str = "hold"
-    min_length_m: float = 1.0
-    max_length_m: float = 25.0  # the deployed tether's usable length
+    loop_hz: LoopRate = 25.0
+    initial_length_m: Length = 10.0
+    initial_mode: InitialMode = "hold"
+    min_length_m: Length = 1.0
+    max_length_m: MaxLength = 25.0  # the deployed tether's usable length
 
 
 @dataclass(frozen=True, slots=True)
 class UsvLinkConfig:
     """The USV carrying the feeder: ArduRover (boat) over MAVLink (hardware.ardurover)."""
 
-    mavlink: str
-    system_id: int
-    component_id: int = 1
-    origin: tuple[float, float] | None = None  # (lat, lon) degrees; None: HOME / first fix
-    max_target_distance_m: float = 200.0
-    heartbeat_timeout_s: float = 2.0
-    position_timeout_s: float = 1.0
-    max_speed_m_s: float = 5.0
+    mavlink: Text
+    system_id: MavlinkId
+    component_id: MavlinkId = 1
+    # the origin of the local frame, both or neither; None: HOME / first fix
+    origin_lat_deg: Annotated[float, Interval(ge=-89.0, le=89.0)] | None = None
+    origin_lon_deg: Annotated[float, Interval(ge=-180.0, le=180.0)] | None = None
+    max_target_distance_m: Annotated[float, Interval(ge=1.0, le=MAX_RANGE_M)] = 200.0
+    heartbeat_timeout_s: HeartbeatTimeout = 2.0
+    position_timeout_s: Annotated[float, Interval(ge=0.2, le=10.0)] = 1.0
+    max_speed_m_s: Annotated[float, Interval(ge=0.5, le=20.0)] = 5.0
     signing_key: bytes | None = field(default=None, repr=False)
+
+    @property
+    def origin(self) -> tuple[float, float] | None:
+        """(lat, lon) degrees of the local frame's origin, None: HOME / the first fix."""
+        if self.origin_lat_deg is None or self.origin_lon_deg is None:
+            return None
+        return (self.origin_lat_deg, self.origin_lon_deg)
 
 
 @dataclass(frozen=True, slots=True)
@@ -149,177 +180,136 @@ class HardwareConfig:
     usv: UsvLinkConfig | None = None  # None: a fixed feeder (the default)
 
 
-_BAUDS = (9600, 19200, 38400, 57600, 115200, 230400, 460800, 500000, 921600, 1000000, 2000000)
+_TABLES = ("feeder", "vehicle", "flex", "controller", "usv")
 
 
-class _Section:
-    def __init__(self, name: str, data: Any) -> None:
-        if not isinstance(data, Mapping):
-            raise ConfigError(f"{name}: must be a table")
-        self.name = name
-        self.data = dict(data)
-        self.used: set[str] = set()
+def _number(x: float) -> str:
+    return str(x) if isinstance(x, int) else f"{x:g}"
 
-    def _get(self, key: str) -> Any:
-        self.used.add(key)
-        return self.data.get(key)
 
-    def has(self, key: str) -> bool:
-        return key in self.data
+def _span(b: Bound | None) -> str:
+    """``in 1..200``, or ``> 0 and <= 100`` for a bound with an open end."""
+    if b is None or b.lo is None or b.hi is None:
+        return ""
+    if not (b.lo_open or b.hi_open):
+        return f" in {_number(b.lo)}..{_number(b.hi)}"
+    lo, hi = f"{'>' if b.lo_open else '>='} {_number(b.lo)}", _number(b.hi)
+    return f" {lo} and {'<' if b.hi_open else '<='} {hi}"
 
-    def err(self, key: str, msg: str) -> ConfigError:
-        return ConfigError(f"{self.name}.{key}: {msg}")
 
-    def string(self, key: str, default: str | None = None, required: bool = False) -> str | None:
-        value = self._get(key)
-        if value is None:
-            if required:
-                raise self.err(key, "required")
-            return default
-        if not isinstance(value, str) or not value.strip():
-            raise self.err(key, f"must be a non-empty string, got {value!r}")
-        return value
+def _say(p: Problem) -> str:
+    """A :class:`Problem` in the rig file's words, one line."""
+    got = shown(p.value)
+    if p.kind == "table":
+        return f"{p.key}: must be a table"
+    if p.kind == "unknown":
+        return f"{p.key}: unknown key"
+    if p.kind == "missing":
+        return f"{p.key}: required"
+    if p.kind == "choice":
+        return f"{p.key}: must be {p.expected}, got {got}"
+    if p.index is not None:
+        return f"{p.key}: must contain finite numbers only, got {got} at [{p.index}]"
+    if p.expected == "vector":
+        return f"{p.key}: must be a list of 1..{MAX_SERVOS} numbers, got {got}"
+    if p.expected == "string":
+        return f"{p.key}: must be a non-empty string, got {got}"
+    if p.bound is not None and p.bound.kind is int:
+        return f"{p.key}: must be an integer{_span(p.bound)}, got {got}"
+    if p.kind == "type":
+        return f"{p.key}: must be a number, got {got}"
+    return f"{p.key}: must be a finite number{_span(p.bound)}, got {got}"
 
-    def integer(self, key: str, default: int | None, lo: int, hi: int) -> int | None:
-        value = self._get(key)
-        if value is None:
-            return default
-        if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
-            raise self.err(key, f"must be an integer in {lo}..{hi}, got {value!r}")
-        return value
 
-    def number(self, key: str, default: float, lo: float, hi: float) -> float:
-        value = self._get(key)
-        if value is None:
-            return default
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise self.err(key, f"must be a number, got {value!r}")
-        x = float(value)
-        if not math.isfinite(x) or not lo <= x <= hi:
-            raise self.err(key, f"must be a finite number in {lo:g}..{hi:g}, got {value!r}")
-        return x
+def _table(cls: type[Any], data: object, name: str, *own: str) -> tuple[dict[str, Any], Any]:
+    """The checked values of table ``name`` for ``cls`` and the raw values of the keys ``own``
+    (checked by hand: a path, a key)."""
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"{name}: must be a table")
+    rest = {k: v for k, v in data.items() if k not in own}
+    try:
+        return check(cls, rest, name), {k: data[k] for k in own if k in data}
+    except RecordError as exc:
+        raise ConfigError(_say(exc.problem)) from None
 
-    def finish(self) -> None:
-        unknown = sorted(set(self.data) - self.used)
-        if unknown:
-            raise self.err(unknown[0], "unknown key")
+
+def _url(section: str, url: str) -> str:
+    try:
+        validate_url(url)
+    except ValueError as exc:
+        raise ConfigError(f"{section}.mavlink: {exc}") from None
+    return url
 
 
 def parse_config(data: Mapping[str, Any], base_dir: Path | None = None) -> HardwareConfig:
     """Validate a parsed TOML document (relative paths are resolved against ``base_dir``)."""
-    top = _Section("config", data)
+    if not isinstance(data, Mapping):
+        raise ConfigError("config: must be a table")
+    unknown = sorted(k for k in data if k not in _TABLES)
+    if unknown:
+        raise ConfigError(f"config.{key_name(unknown[0])}: unknown key")
     for name in ("feeder", "vehicle"):
-        if not top.has(name):
+        if name not in data:
             raise ConfigError(f"{name}: required table missing")
-
-    f = _Section("feeder", top._get("feeder"))
-    baud = f.integer("baudrate", 115200, 300, 4_000_000)
-    if baud not in _BAUDS:
-        raise f.err("baudrate", f"must be one of {', '.join(map(str, _BAUDS))}, got {baud}")
-    feeder = FeederLinkConfig(
-        port=str(f.string("port", required=True)),
-        baudrate=int(baud),
-        watchdog_ms=int(f.integer("watchdog_ms", 250, *framing.WATCHDOG_MS_RANGE) or 250),
-        report_hz=int(f.integer("report_hz", 50, *framing.RATE_HZ_RANGE) or 50),
-        wheel_radius_m=f.number("wheel_radius_m", 0.04, 0.005, 1.0),
-        ticks_per_rev=int(f.integer("ticks_per_rev", 2048, *framing.TICKS_PER_REV_RANGE) or 1),
-        max_line_speed_m_s=f.number("max_line_speed_m_s", 1.2, 0.01, 10.0),
-        # within what the wire format can carry (motor_current_ma +-100000, supply_mv 0..100000)
-        max_current_a=f.number("max_current_a", 8.0, 0.1, 100.0),
-        min_supply_v=f.number("min_supply_v", 10.5, 1.0, 100.0),
+    vehicle = _vehicle(data["vehicle"], base_dir)
+    return HardwareConfig(
+        feeder=FeederLinkConfig(**_table(FeederLinkConfig, data["feeder"], "feeder")[0]),
+        vehicle=vehicle,
+        flex=_flex(data.get("flex", {}), base_dir),
+        controller=_controller(data.get("controller", {})),
+        usv=_usv(data["usv"], vehicle, base_dir) if "usv" in data else None,
     )
-    f.finish()
 
-    v = _Section("vehicle", top._get("vehicle"))
-    url = str(v.string("mavlink", required=True))
-    try:
-        validate_url(url)
-    except ValueError as exc:
-        raise v.err("mavlink", str(exc)) from None
-    source_system = v.integer("source_system", None, 1, 255)  # None: the vehicle's own id
-    if source_system == 255:
-        raise v.err("source_system", "255 is the pilot's GCS id; tetherctl never poses as the GCS")
-    weights = v._get("servo_surge_weights")
-    if weights is not None:
-        if not isinstance(weights, list) or not 1 <= len(weights) <= 16:
-            raise v.err("servo_surge_weights", "must be a list of 1..16 numbers")
-        if not all(
-            isinstance(w, int | float) and not isinstance(w, bool) and math.isfinite(w)
-            for w in weights
-        ):
-            raise v.err("servo_surge_weights", "must contain finite numbers only")
-    vehicle = VehicleLinkConfig(
-        mavlink=url,
-        target_system=v.integer("target_system", None, 1, 255),
-        target_component=v.integer("target_component", None, 1, 255),
-        source_system=source_system,
-        heartbeat_timeout_s=v.number("heartbeat_timeout_s", 2.0, 0.5, 30.0),
-        full_thrust_speed_m_s=v.number("full_thrust_speed_m_s", 1.0, 0.05, 5.0),
-        servo_surge_weights=tuple(float(w) for w in weights) if weights else None,
-        signing_key=_signing_key(v, base_dir),
-    )
-    v.finish()
 
-    x = _Section("flex", top._get("flex") if top.has("flex") else {})
-    source = x.string("source", "mavlink")
-    if source not in ("mavlink", "serial"):
-        raise x.err("source", f"must be 'mavlink' or 'serial', got {source!r}")
-    port = x.string("port")
+def _vehicle(data: object, base_dir: Path | None) -> VehicleLinkConfig:
+    values, keys = _table(VehicleLinkConfig, data, "vehicle", *_KEYS)
+    _url("vehicle", values["mavlink"])
+    if values.get("source_system") == 255:  # None: the vehicle's own id
+        raise ConfigError(
+            "vehicle.source_system: 255 is the pilot's GCS id; tetherctl never poses as the GCS"
+        )
+    return VehicleLinkConfig(**values, signing_key=_signing_key("vehicle", keys, base_dir))
+
+
+def _flex(data: object, base_dir: Path | None) -> FlexLinkConfig:
+    values, own = _table(FlexLinkConfig, data, "flex", "calibration")
+    source, port = values.get("source", "mavlink"), values.get("port")
     if source == "serial" and port is None:
-        raise x.err("port", "required when flex.source = 'serial'")
+        raise ConfigError("flex.port: required when flex.source = 'serial'")
     if source == "mavlink" and port is not None:
-        raise x.err("port", "only with flex.source = 'serial'")
-    flex_baud = int(x.integer("baudrate", 115200, 300, 4_000_000) or 115200)
-    if flex_baud not in _BAUDS:
-        raise x.err("baudrate", f"must be one of {', '.join(map(str, _BAUDS))}, got {flex_baud}")
-    calibration = x.string("calibration")
-    cal_path: Path | None = None
-    if calibration is not None:
-        cal_path = Path(calibration)
-        if not cal_path.is_absolute() and base_dir is not None:
-            cal_path = base_dir / cal_path
-        if not cal_path.is_file():
-            raise x.err("calibration", f"file not found: {cal_path}")
-        load_flex_calibration(cal_path)  # a bad calibration fails here, not at start-up
-    flex = FlexLinkConfig(
-        source="serial" if source == "serial" else "mavlink",
-        port=port,
-        baudrate=flex_baud,
-        adc_max=int(x.integer("adc_max", 4095, 255, 2**24 - 1) or 4095),
-        calibration=cal_path,
-        supply_v=x.number("supply_v", 3.3, 0.5, 30.0),
-        divider_resistance_ohm=x.number("divider_resistance_ohm", 10_000.0, 10.0, 1e7),
-        reference_resistance_ohm=x.number("reference_resistance_ohm", 10_000.0, 10.0, 1e7),
-    )
-    x.finish()
+        raise ConfigError("flex.port: only with flex.source = 'serial'")
+    return FlexLinkConfig(**values, calibration=_calibration(own.get("calibration"), base_dir))
 
-    c = _Section("controller", top._get("controller") if top.has("controller") else {})
-    mode = c.string("initial_mode", "hold")
-    if mode not in ("hold", "gap", "length", "passive_slack", "passive_taut"):
-        raise c.err(
-            "initial_mode",
-            f"must be hold, gap, length, passive_slack or passive_taut, got {mode!r}",
+
+def _controller(data: object) -> RigControllerConfig:
+    c = RigControllerConfig(**_table(RigControllerConfig, data, "controller")[0])
+    if c.max_length_m <= c.min_length_m:
+        raise ConfigError(
+            f"controller.max_length_m: must be > min_length_m ({c.min_length_m:g}), "
+            f"got {c.max_length_m:g}"
         )
-    min_len = c.number("min_length_m", 1.0, 0.0, 1000.0)
-    max_len = c.number("max_length_m", 25.0, 0.1, 1000.0)
-    if max_len <= min_len:
-        raise c.err("max_length_m", f"must be > min_length_m ({min_len:g}), got {max_len:g}")
-    initial = c.number("initial_length_m", 10.0, 0.0, 1000.0)
-    if not min_len <= initial <= max_len:
-        raise c.err(
-            "initial_length_m", f"must be within {min_len:g}..{max_len:g} m, got {initial:g}"
+    if not c.min_length_m <= c.initial_length_m <= c.max_length_m:
+        raise ConfigError(
+            f"controller.initial_length_m: must be within {c.min_length_m:g}.."
+            f"{c.max_length_m:g} m, got {c.initial_length_m:g}"
         )
-    controller = RigControllerConfig(
-        loop_hz=c.number("loop_hz", 25.0, 1.0, 200.0),
-        initial_length_m=initial,
-        initial_mode=str(mode),
-        min_length_m=min_len,
-        max_length_m=max_len,
-    )
-    c.finish()
-    usv = _usv(top, vehicle, base_dir) if top.has("usv") else None
-    top.finish()
-    return HardwareConfig(feeder=feeder, vehicle=vehicle, flex=flex, controller=controller, usv=usv)
+    return c
+
+
+def _calibration(text: object, base_dir: Path | None) -> Path | None:
+    """``flex.calibration``: the file from ``tetherctl calibrate flex``, read now (a bad one
+    fails here, not at start-up)."""
+    if text is None:
+        return None
+    if not isinstance(text, str) or not text.strip():
+        raise ConfigError(f"flex.calibration: must be a non-empty string, got {shown(text)}")
+    path = Path(text)
+    if not path.is_absolute() and base_dir is not None:
+        path = base_dir / path
+    if not path.is_file():
+        raise ConfigError(f"flex.calibration: file not found: {path}")
+    load_flex_calibration(path)
+    return path
 
 
 def _listen_port(url: str) -> str:
@@ -336,91 +326,73 @@ def _listen_port(url: str) -> str:
     return ""
 
 
-def _usv(top: _Section, vehicle: VehicleLinkConfig, base_dir: Path | None) -> UsvLinkConfig:
+def _usv(data: object, vehicle: VehicleLinkConfig, base_dir: Path | None) -> UsvLinkConfig:
     """The optional ``[usv]`` table: the boat is a second vehicle, never the ROV."""
-    u = _Section("usv", top._get("usv"))
-    url = str(u.string("mavlink", required=True))
-    try:
-        validate_url(url)
-    except ValueError as exc:
-        raise u.err("mavlink", str(exc)) from None
+    values, keys = _table(UsvLinkConfig, data, "usv", *_KEYS)
+    url = _url("usv", values["mavlink"])
     owned = _listen_port(url)
     if url == vehicle.mavlink or (owned and owned == _listen_port(vehicle.mavlink)):
-        raise u.err(
-            "mavlink",
-            f"{url!r} is the ROV's link (vehicle.mavlink = {vehicle.mavlink!r}); the boat needs "
-            "its own (e.g. a second output of the MAVLink router)",
+        raise ConfigError(
+            f"usv.mavlink: {url!r} is the ROV's link (vehicle.mavlink = {vehicle.mavlink!r}); "
+            "the boat needs its own (e.g. a second output of the MAVLink router)"
         )
-    if not u.has("system_id"):
-        raise u.err("system_id", "required (the boat's SYSID_THISMAV)")
-    system_id = int(u.integer("system_id", None, 1, 255) or 0)
+    system_id = values["system_id"]
     if system_id == 255:
-        raise u.err("system_id", "255 is the ground station's id, not a boat's")
+        raise ConfigError("usv.system_id: 255 is the ground station's id, not a boat's")
     if vehicle.target_system is None:
         raise ConfigError(
             "vehicle.target_system: required with [usv] (the ROV's system id: without it the "
             "ROV driver would take the first autopilot it hears, which may be the boat)"
         )
     if system_id == vehicle.target_system:
-        raise u.err(
-            "system_id",
-            f"{system_id} is the ROV's (vehicle.target_system); the boat has its own id",
+        raise ConfigError(
+            f"usv.system_id: {system_id} is the ROV's (vehicle.target_system); the boat has its "
+            "own id"
         )
     if vehicle.source_system == system_id:
-        raise u.err(
-            "system_id",
-            f"{system_id} is vehicle.source_system: tetherctl would speak as the boat on the "
-            "ROV's link",
+        raise ConfigError(
+            f"usv.system_id: {system_id} is vehicle.source_system: tetherctl would speak as the "
+            "boat on the ROV's link"
         )
-    has_lat, has_lon = u.has("origin_lat_deg"), u.has("origin_lon_deg")
+    has_lat, has_lon = "origin_lat_deg" in values, "origin_lon_deg" in values
     if has_lat != has_lon:
         missing = "origin_lon_deg" if has_lat else "origin_lat_deg"
-        raise u.err(missing, "give origin_lat_deg and origin_lon_deg together, or neither")
-    origin: tuple[float, float] | None = None
-    if has_lat:
-        origin = (
-            u.number("origin_lat_deg", 0.0, -89.0, 89.0),
-            u.number("origin_lon_deg", 0.0, -180.0, 180.0),
+        raise ConfigError(
+            f"usv.{missing}: give origin_lat_deg and origin_lon_deg together, or neither"
         )
-        if origin == (0.0, 0.0):
-            raise u.err("origin_lat_deg", "0, 0 is what an unset position looks like: refused")
-    usv = UsvLinkConfig(
-        mavlink=url,
-        system_id=system_id,
-        component_id=int(u.integer("component_id", 1, 1, 255) or 1),
-        origin=origin,
-        max_target_distance_m=u.number("max_target_distance_m", 200.0, 1.0, MAX_RANGE_M),
-        heartbeat_timeout_s=u.number("heartbeat_timeout_s", 2.0, 0.5, 30.0),
-        position_timeout_s=u.number("position_timeout_s", 1.0, 0.2, 10.0),
-        max_speed_m_s=u.number("max_speed_m_s", 5.0, 0.5, 20.0),
-        signing_key=_signing_key(u, base_dir),
-    )
-    if usv.component_id == 169:
-        raise u.err("component_id", "169 is tetherctl's own (winch) component, not the autopilot")
-    u.finish()
-    return usv
+    if has_lat and (values["origin_lat_deg"], values["origin_lon_deg"]) == (0.0, 0.0):
+        raise ConfigError("usv.origin_lat_deg: 0, 0 is what an unset position looks like: refused")
+    if values.get("component_id") == 169:
+        raise ConfigError(
+            "usv.component_id: 169 is tetherctl's own (winch) component, not the autopilot"
+        )
+    return UsvLinkConfig(**values, signing_key=_signing_key("usv", keys, base_dir))
 
 
 MAX_KEY_FILE_BYTES = 4096
+_KEYS = ("signing_key", "signing_key_file")  # MAVLink 2 signing: read by _signing_key
 
 
-def _signing_key(v: _Section, base_dir: Path | None) -> bytes | None:
+def _signing_key(section: str, keys: Mapping[str, Any], base_dir: Path | None) -> bytes | None:
     """``signing_key`` (64 hex digits) or ``signing_key_file`` (a file holding them)."""
-    inline, path_text = v._get("signing_key"), v._get("signing_key_file")
+    inline, path_text = keys.get("signing_key"), keys.get("signing_key_file")
     if inline is not None and path_text is not None:
-        raise v.err("signing_key_file", "give signing_key or signing_key_file, not both")
+        raise ConfigError(
+            f"{section}.signing_key_file: give signing_key or signing_key_file, not both"
+        )
     if inline is not None:
         if not isinstance(inline, str):
             kind = type(inline).__name__
-            raise v.err("signing_key", f"must be a string of hex digits, not {kind}")
+            raise ConfigError(f"{section}.signing_key: must be a string of hex digits, not {kind}")
         try:
             return parse_signing_key(inline)
         except ValueError as exc:
-            raise v.err("signing_key", str(exc)) from None
+            raise ConfigError(f"{section}.signing_key: {exc}") from None
     if path_text is None:
         return None
+    where = f"{section}.signing_key_file"
     if not isinstance(path_text, str) or not path_text.strip():
-        raise v.err("signing_key_file", "must be a non-empty string (a path)")
+        raise ConfigError(f"{where}: must be a non-empty string (a path)")
     path = Path(path_text)
     if not path.is_absolute() and base_dir is not None:
         path = base_dir / path
@@ -428,17 +400,17 @@ def _signing_key(v: _Section, base_dir: Path | None) -> bytes | None:
         with path.open("rb") as fh:
             raw = fh.read(MAX_KEY_FILE_BYTES + 1)
     except OSError as exc:
-        raise v.err("signing_key_file", f"cannot read {path}: {exc.strerror or exc}") from None
+        raise ConfigError(f"{where}: cannot read {path}: {exc.strerror or exc}") from None
     if len(raw) > MAX_KEY_FILE_BYTES:
-        raise v.err("signing_key_file", f"{path}: more than {MAX_KEY_FILE_BYTES} bytes")
+        raise ConfigError(f"{where}: {path}: more than {MAX_KEY_FILE_BYTES} bytes")
     try:
         text = raw.decode("ascii")
     except UnicodeDecodeError:
-        raise v.err("signing_key_file", f"{path}: not ASCII text") from None
+        raise ConfigError(f"{where}: {path}: not ASCII text") from None
     try:
         return parse_signing_key(text)
     except ValueError as exc:
-        raise v.err("signing_key_file", f"{path}: {exc}") from None
+        raise ConfigError(f"{where}: {path}: {exc}") from None
 
 
 # Environment variables that override one key of the rig file (the Docker image and BlueOS set
