@@ -9,8 +9,10 @@ from __future__ import annotations
 
 import os
 import secrets
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from types import MappingProxyType
+from typing import Annotated, Any, ClassVar, Literal
 
 from pydantic import Field, SecretStr, StringConstraints, ValidationError, model_validator
 from pydantic_settings import (
@@ -18,7 +20,6 @@ from pydantic_settings import (
     InitSettingsSource,
     PydanticBaseSettingsSource,
     SettingsConfigDict,
-    TomlConfigSettingsSource,
 )
 
 from controller.tomlfile import TomlFileError, parse_toml
@@ -51,12 +52,9 @@ VIEWER_PATH = "viewer/"  # the console's proxy of the 3D view (app.api.viewer), 
 class Settings(BaseSettings):
     """Configuration of `create_app` (web console, 3D view, loop, security)."""
 
-    model_config = SettingsConfigDict(
-        env_prefix="TETHER_",
-        extra="forbid",
-        validate_default=True,
-        toml_file=None,
-    )
+    model_config = SettingsConfigDict(env_prefix="TETHER_", extra="forbid", validate_default=True)
+    # the settings file's document, below the environment (load_settings reads the file)
+    document: ClassVar[Mapping[str, Any]] = MappingProxyType({})
 
     host: str = Field(default="127.0.0.1", description="Interface the web console binds to.")
     port: int = Field(default=8000, ge=1, le=65535, description="TCP port of the web console.")
@@ -198,11 +196,7 @@ class Settings(BaseSettings):
         dotenv_settings: PydanticBaseSettingsSource,
         file_secret_settings: PydanticBaseSettingsSource,
     ) -> tuple[PydanticBaseSettingsSource, ...]:
-        return (
-            init_settings,
-            env_settings,
-            TomlConfigSettingsSource(settings_cls),
-        )
+        return (init_settings, env_settings, InitSettingsSource(settings_cls, dict(cls.document)))
 
     def with_tokens(self) -> Settings:
         """A copy with both tokens set (random ones where unset)."""
@@ -245,16 +239,7 @@ def load_settings(toml_file: Path | None = None, **overrides: Any) -> Settings:
             raise SettingsError(str(exc)) from None
 
     class _FromFile(Settings):
-        @classmethod
-        def settings_customise_sources(
-            cls,
-            settings_cls: type[BaseSettings],
-            init_settings: PydanticBaseSettingsSource,
-            env_settings: PydanticBaseSettingsSource,
-            dotenv_settings: PydanticBaseSettingsSource,
-            file_secret_settings: PydanticBaseSettingsSource,
-        ) -> tuple[PydanticBaseSettingsSource, ...]:
-            return (init_settings, env_settings, InitSettingsSource(settings_cls, doc))
+        document = doc
 
     try:
         return _FromFile(**overrides)
