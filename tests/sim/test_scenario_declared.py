@@ -12,23 +12,13 @@ from typing import Any
 import annotated_types
 import pytest
 
-from controller.params import (
-    BallastParams,
-    BuoyParams,
-    TetherParams,
-    VSystemParams,
-    WaterParams,
-)
 from hardware.sim.params import (
     RANGES,
-    FeederMotorParams,
+    SCENARIO_RECORDS,
     FlexSensorParams,
-    KinematicVehicleParams,
-    PlantScenario,
     RovParams,
     ScenarioError,
     UsvParams,
-    WaveParams,
 )
 from hardware.sim.scenario import load_scenario
 
@@ -75,23 +65,6 @@ def test_simulate_with_any_bad_scenario_prints_one_line_and_exits_2(
     assert err.count("\n") == 1 and "Traceback" not in err and str(path) in err, err
 
 
-# the records a scenario file's tables build, by the key prefix of their numbers
-RECORDS: dict[str, type[Any]] = {
-    "": PlantScenario,
-    "motor": FeederMotorParams,
-    "kinematic": KinematicVehicleParams,
-    "rov": RovParams,
-    "flex": FlexSensorParams,
-    "usv": UsvParams,
-    "usv.waves": WaveParams,
-    "vsystem": VSystemParams,
-    "tether": TetherParams,
-    "buoy": BuoyParams,
-    "ballast": BallastParams,
-    "water": WaterParams,
-}
-
-
 def _declared_interval(cls: type[Any], name: str) -> tuple[Any, Any] | None:
     """(lo, hi) of the annotated-types metadata on ``cls.name``, None when it has none."""
     hint = typing.get_type_hints(cls, include_extras=True)[name]
@@ -110,14 +83,15 @@ def _declared_interval(cls: type[Any], name: str) -> tuple[Any, Any] | None:
 def test_every_range_is_read_from_the_fields_metadata() -> None:
     for key, (lo, hi) in RANGES.items():
         prefix, _, name = key.rpartition(".")
-        assert _declared_interval(RECORDS[prefix], name) == (lo, hi), key
+        assert _declared_interval(SCENARIO_RECORDS[prefix], name) == (lo, hi), key
 
 
 def test_every_scenario_number_has_declared_metadata() -> None:
     """Every number of every record, RovParams and FlexSensorParams included, is bounded on
     its field (a range, or a one-sided bound such as > 0); bool is not a number here."""
     missing = []
-    for prefix, cls in RECORDS.items():
+    assert len(SCENARIO_RECORDS) == 12  # the top level, 6 sim records, the V-system's 5
+    for prefix, cls in SCENARIO_RECORDS.items():
         hints = typing.get_type_hints(cls)
         for f in dataclasses.fields(cls):
             args = set(typing.get_args(hints[f.name])) or {hints[f.name]}
