@@ -1,22 +1,28 @@
 """Settings of the operator console: environment (`TETHER_` prefix), a TOML file, defaults.
 
 Every setting is typed, bounded and described; the console binds to 127.0.0.1 unless told
-otherwise. Priority: explicit arguments > environment > TOML file > defaults.
+otherwise. Priority: explicit arguments > environment > TOML file > defaults. A bad settings
+file (not UTF-8, not TOML, nested too deeply, a bad value) is one line naming it.
 """
 
 from __future__ import annotations
 
+import os
 import secrets
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from types import MappingProxyType
+from typing import Annotated, Any, ClassVar, Literal
 
-from pydantic import Field, SecretStr, StringConstraints, model_validator
+from pydantic import Field, SecretStr, StringConstraints, ValidationError, model_validator
 from pydantic_settings import (
     BaseSettings,
+    InitSettingsSource,
     PydanticBaseSettingsSource,
     SettingsConfigDict,
-    TomlConfigSettingsSource,
 )
+
+from controller.tomlfile import TomlFileError, parse_toml
 
 MIN_TOKEN_CHARS = 32  # 128 bits even as hex; generated tokens have 256 bits
 
@@ -46,12 +52,9 @@ VIEWER_PATH = "viewer/"  # the console's proxy of the 3D view (app.api.viewer), 
 class Settings(BaseSettings):
     """Configuration of `create_app` (web console, 3D view, loop, security)."""
 
-    model_config = SettingsConfigDict(
-        env_prefix="TETHER_",
-        extra="forbid",
-        validate_default=True,
-        toml_file=None,
-    )
+    model_config = SettingsConfigDict(env_prefix="TETHER_", extra="forbid", validate_default=True)
+    # the settings file's document, below the environment (load_settings reads the file)
+    document: ClassVar[Mapping[str, Any]] = MappingProxyType({})
 
     host: str = Field(default="127.0.0.1", description="Interface the web console binds to.")
     port: int = Field(default=8000, ge=1, le=65535, description="TCP port of the web console.")
@@ -193,11 +196,7 @@ class Settings(BaseSettings):
         dotenv_settings: PydanticBaseSettingsSource,
         file_secret_settings: PydanticBaseSettingsSource,
     ) -> tuple[PydanticBaseSettingsSource, ...]:
-        return (
-            init_settings,
-            env_settings,
-            TomlConfigSettingsSource(settings_cls),
-        )
+        return (init_settings, env_settings, InitSettingsSource(settings_cls, dict(cls.document)))
 
     def with_tokens(self) -> Settings:
         """A copy with both tokens set (random ones where unset)."""
@@ -220,12 +219,34 @@ class Settings(BaseSettings):
         return self.viewer_url or VIEWER_PATH
 
 
+class SettingsError(ValueError):
+    """Settings that cannot be used; ``str(exc)`` is one line, starting with the file's name
+    when the problem is the file or one of its values."""
+
+
 def load_settings(toml_file: Path | None = None, **overrides: Any) -> Settings:
-    """Settings from a TOML file (optional), the environment and explicit overrides."""
+    """Settings from a TOML file (optional), the environment and explicit overrides; raises
+    :class:`SettingsError` (FileNotFoundError when the file is missing)."""
+    doc: dict[str, Any] = {}
+    if toml_file is not None:
+        if not toml_file.is_file():
+            raise FileNotFoundError(f"settings file not found: {toml_file}")
+        try:
+            doc = parse_toml(toml_file.read_bytes(), str(toml_file))
+        except OSError as exc:
+            raise SettingsError(f"{toml_file}: cannot read: {exc.strerror or exc}") from None
+        except TomlFileError as exc:
+            raise SettingsError(str(exc)) from None
 
     class _FromFile(Settings):
-        model_config = SettingsConfigDict(toml_file=toml_file)
+        document = doc
 
-    if toml_file is not None and not toml_file.is_file():
-        raise FileNotFoundError(f"settings file not found: {toml_file}")
-    return _FromFile(**overrides)
+    try:
+        return _FromFile(**overrides)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        field = ".".join(map(str, err["loc"]))
+        name = str(err["loc"][0]) if err["loc"] else ""
+        in_env = any(key.upper() == f"TETHER_{name}".upper() for key in os.environ)
+        where = f"{toml_file}: " if name in doc and name not in overrides and not in_env else ""
+        raise SettingsError(f"{where}{field + ': ' if field else ''}{err['msg']}") from None
