@@ -1,11 +1,10 @@
 """Wire schemas of the console API (pydantic, at the edge only) and the snapshot -> JSON mapping.
 
 Bodies forbid unknown fields and non-finite numbers; every number is bounded. The static bounds
-(422) are the ones declared on the controller's configuration (controller/config.py: the
-longest tether, the fastest feeder, the widest V-system), never a second copy of a number;
-limits that depend on the state or the configuration in force (maximum deployed length, the
-configured line-speed limit, a stale sensor) are the core's to refuse (409 with its reason).
-The bounded field types below are shared with the mission steps (app/missions/model.py).
+(422) are the bounded field types of app/wire.py, shared with the mission steps: the ones
+declared on the controller's configuration, never a second copy of a number; limits that
+depend on the state or the configuration in force (maximum deployed length, the configured
+line-speed limit, a stale sensor) are the core's to refuse (409 with its reason).
 """
 
 from __future__ import annotations
@@ -16,50 +15,19 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from app.jsonable import to_jsonable
+from app.wire import (
+    GapOverrideM,
+    LineSpeedLimitM_S,
+    ReleaseLengthM,
+    ReleaseSpeedM_S,
+    SimCurrentM_S,
+    SimDepthM,
+    SimSpeedM_S,
+    TargetLengthM,
+    Thrust,
+    bounded,
+)
 from controller.commands import Mode
-from controller.config import GapTargets, Limits, ReleaseConfig, bound_of
-
-
-def _declared_max(cls: type[Any], name: str) -> float:
-    hi = bound_of(cls, name).hi
-    if hi is None:  # pragma: no cover - every configuration field is bounded (tests/unit)
-        raise TypeError(f"{cls.__name__}.{name} declares no upper bound")
-    return float(hi)
-
-
-MAX_LINE_SPEED_M_S = _declared_max(Limits, "max_line_speed_m_s")  # the fastest feeder
-MAX_GAP_M = _declared_max(GapTargets, "max_target_gap_m")  # buoys at most 2 ell apart
-MAX_LENGTH_M = _declared_max(Limits, "max_length_m")  # the longest tether
-MAX_RELEASE_LENGTH_M = _declared_max(ReleaseConfig, "length_m")
-MAX_RELEASE_SPEED_M_S = _declared_max(ReleaseConfig, "max_speed_m_s")
-# the simulated ROV and water (sim only): sanity limits of the plant, shared with the missions
-MAX_SIM_SPEED_M_S = 1.0
-MAX_SIM_DEPTH_M = 50.0
-MAX_SIM_CURRENT_M_S = 2.0
-
-
-def _f(lo: float, hi: float, desc: str, *, gt: bool = False) -> Any:
-    if gt:
-        return Field(gt=lo, le=hi, allow_inf_nan=False, description=desc)
-    return Field(ge=lo, le=hi, allow_inf_nan=False, description=desc)
-
-
-TargetLengthM = Annotated[float, _f(0.0, MAX_LENGTH_M, "Deployed length target, m.")]
-GapOverrideM = Annotated[
-    float, _f(0.0, MAX_GAP_M, "Fixed gap target instead of the model's, m.", gt=True)
-]
-LineSpeedLimitM_S = Annotated[
-    float, _f(0.0, MAX_LINE_SPEED_M_S, "Operator line-speed limit, m/s.", gt=True)
-]
-ReleaseLengthM = Annotated[float, _f(0.0, MAX_RELEASE_LENGTH_M, "Cable to pay out, m.", gt=True)]
-ReleaseSpeedM_S = Annotated[
-    float,
-    _f(0.0, MAX_RELEASE_SPEED_M_S, "Payout speed, m/s (at most release.max_speed_m_s).", gt=True),
-]
-SimSpeedM_S = Annotated[float, _f(-MAX_SIM_SPEED_M_S, MAX_SIM_SPEED_M_S, "Speed set-point, m/s.")]
-SimDepthM = Annotated[float, _f(0.0, MAX_SIM_DEPTH_M, "Depth set-point (positive down), m.")]
-Thrust = Annotated[float, _f(-1.0, 1.0, "Thrust, fraction of full.")]
-SimCurrentM_S = Annotated[float, _f(-MAX_SIM_CURRENT_M_S, MAX_SIM_CURRENT_M_S, "Current, m/s.")]
 
 
 class _In(BaseModel):
@@ -118,7 +86,7 @@ class SetpointIn(_In):
     kind: Literal["setpoint"]
     surge_speed_m_s: SimSpeedM_S = Field(description="Forward speed set-point, m/s.")
     depth_m: SimDepthM
-    yaw_rad: float = _f(-2 * math.pi, 2 * math.pi, "Heading set-point, rad.")
+    yaw_rad: Annotated[float, bounded(-2 * math.pi, 2 * math.pi, "Heading set-point, rad.")]
     sway_speed_m_s: SimSpeedM_S = Field(description="Lateral speed set-point, m/s.")
 
 

@@ -24,7 +24,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from app.api.schemas import (
+from app.wire import (
     GapOverrideM,
     LineSpeedLimitM_S,
     ReleaseLengthM,
@@ -50,8 +50,8 @@ class _Strict(BaseModel):
 Seconds = Annotated[float, Field(gt=0.0, le=MAX_WAIT_S, description="seconds")]
 
 
-# The steps that command the feeder take the bounds of the REST bodies (app/api/schemas.py),
-# which are the bounds declared on the controller's configuration.
+# The steps that command the feeder take the bounds of the REST bodies (app/wire.py), which
+# are the bounds declared on the controller's configuration.
 
 
 class SetModeStep(_Strict):
