@@ -290,6 +290,69 @@ def test_no_import_cycles() -> None:
     assert gone == [], f"KNOWN_CYCLES lists cycles that no longer exist, remove them: {gone}"
 
 
+# The web layer and the other parts of app/ form a tree of packages as well: app.api may import
+# app.missions, but then nothing in app.missions imports app.api (a cycle of packages is a
+# cycle even when no two modules import each other).
+
+APP_PACKAGE = "app"
+
+
+def package_of(module: str, parent: str = APP_PACKAGE) -> str:
+    """``app.api.routes.sim`` -> ``app.api``: the sub-package (or top-level module) of
+    ``parent`` that holds ``module``."""
+    parts = module.split(".")
+    return ".".join(parts[:2]) if parts[0] == parent and len(parts) > 1 else parts[0]
+
+
+def package_graph(
+    graph: dict[str, dict[str, tuple[str, int, str]]], parent: str = APP_PACKAGE
+) -> dict[str, dict[str, tuple[str, int, str]]]:
+    """``parent``'s sub-packages: a -> b when a module of a imports a module of b (with the
+    file and line of the first such import)."""
+    out: dict[str, dict[str, tuple[str, int, str]]] = {}
+    for mod, targets in sorted(graph.items()):
+        if package_of(mod, parent).partition(".")[0] != parent:
+            continue
+        a = package_of(mod, parent)
+        out.setdefault(a, {})
+        for target, where in sorted(targets.items()):
+            b = package_of(target, parent)
+            if b.partition(".")[0] == parent and b != a:
+                out[a].setdefault(b, where)
+                out.setdefault(b, {})
+    return out
+
+
+def test_no_cycles_between_app_packages() -> None:
+    graph = package_graph(import_graph())
+    assert {"app.api", "app.missions", "app.recording", "app.runtime", "app.cli"} <= set(graph)
+    cycles = [describe_cycle(graph, c) for c in strongly_connected(graph)]
+    assert cycles == [], "\n".join(cycles)
+
+
+def test_package_cycle_check_sees_a_cycle_no_module_pair_has(tmp_path: Path) -> None:
+    root = _tree(
+        tmp_path,
+        {
+            "app/__init__.py": "",
+            "app/x/__init__.py": "",
+            "app/y/__init__.py": "",
+            # x.a -> y.b and y.c -> x.d: no module cycle, but app.x <-> app.y
+            "app/x/a.py": "from app.y import b\n",
+            "app/x/d.py": "",
+            "app/y/b.py": "",
+            "app/y/c.py": "def f():\n    from app.x.d import thing\n",
+            "app/z.py": "import app.x.a\n",  # z -> x only: no cycle
+        },
+    )
+    modules = import_graph(root, ("app",))
+    assert strongly_connected(modules) == []
+    graph = package_graph(modules)
+    assert strongly_connected(graph) == [frozenset({"app.x", "app.y"})]
+    text = describe_cycle(graph, frozenset({"app.x", "app.y"}))
+    assert "app/x/a.py:1, module level" in text and "app/y/c.py:2, in a function" in text
+
+
 def _tree(tmp_path: Path, files: dict[str, str]) -> Path:
     for rel, text in files.items():
         p = tmp_path / rel

@@ -32,6 +32,7 @@ from app.api.errors import CommandRefused, TickTimeout, VersionConflict
 from app.api.frames import FrameCache
 from app.api.settings import Settings
 from app.fileio import atomic_write_text
+from app.missions.runner import MissionRunner
 from app.runtime.api import RuntimeAPI
 from controller.commands import CommandResult, OperatorCommand, SetTargets, Stop
 
@@ -76,6 +77,7 @@ class Console:
     lease: ControlLease
     audit: AuditLog
     config_store: ConfigStore
+    missions: MissionRunner  # the console's one mission runner
     trajectories: list[str] = field(default_factory=list)
     viewer_url: str | None = None
     setup_required: str | None = None  # "no hardware configured: ..." (commands refused)

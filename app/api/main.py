@@ -27,16 +27,14 @@ from app.api import errors, viewer
 from app.api.auth import AuditLog, ControlLease, Principal, Role, TokenAuthority
 from app.api.deps import ConfigStore, Console
 from app.api.edge import EdgeGuard, EdgePolicy
-from app.api.routes import commands, lease, sim, status
+from app.api.routes import commands, lease, missions, recordings, replay, sim, status
 from app.api.routes import config as config_routes
 from app.api.settings import Settings
 from app.api.users import USERS_FILE, UserStore
 from app.api.ws import router as ws_router
-from app.missions import routes as missions_routes
-from app.recording import replay
-from app.recording import routes as recording_routes
+from app.missions.runner import MissionRunner
 from app.recording.recorder import recorder_for
-from app.recording.wiring import RecordedRuntime
+from app.recording.wiring import RecordedRuntime, recorder_of
 from app.runtime.api import RuntimeAPI
 from controller.commands import Stop
 from controller.config import ControllerConfig
@@ -184,6 +182,21 @@ def _recorded(runtime: RuntimeAPI, settings: Settings) -> RuntimeAPI:
     return RecordedRuntime(runtime, recorder_for(runtime, settings.data_dir))
 
 
+def mission_runner(runtime: RuntimeAPI, settings: Settings) -> MissionRunner:
+    """The console's one mission runner: its events go into the recording, and a manual
+    command pauses it, when the runtime is recorded (:class:`RecordedRuntime`)."""
+    recorder = recorder_of(runtime)
+
+    def sink(kind: str, payload: dict[str, Any], t_s: float | None) -> None:
+        if recorder is not None:
+            recorder.record_event(kind, payload, source="mission", t_s=t_s)
+
+    runner = MissionRunner(runtime, on_event=sink, command_timeout_s=settings.command_timeout_s)
+    if isinstance(runtime, RecordedRuntime):
+        runtime.command_listeners.append(runner.notify_manual_command)
+    return runner
+
+
 def create_app(
     settings: Settings | None = None,
     runtime_factory: RuntimeFactory | None = None,
@@ -222,6 +235,7 @@ def create_app(
             lease=ControlLease(settings.lease_timeout_s),
             audit=AuditLog(settings.data_dir / "audit.jsonl"),
             config_store=ConfigStore(settings.data_dir / "controller-config.json"),
+            missions=mission_runner(runtime, settings),
             trajectories=sorted(TRAJECTORIES) if runtime.plant_kind == "sim" else [],
             viewer_url=settings.resolved_viewer_url() if settings.viewer_enabled else None,
         )
@@ -247,10 +261,8 @@ def create_app(
         finally:
             app.state.console = None
             app.state.scene = None
-            runner = getattr(app.state, "mission_runner", None)
-            if runner is not None:  # cancel an active mission cleanly (feeder to hold)
-                with contextlib.suppress(Exception):
-                    await runner.close()
+            with contextlib.suppress(Exception):  # an active mission cancelled: feeder to hold
+                await console.missions.close()
             if watchdog is not None:
                 watchdog.cancel()
                 with contextlib.suppress(asyncio.CancelledError):
@@ -284,7 +296,7 @@ def create_app(
     app.include_router(viewer.router)  # /api/v1/viewer/ticket and the /viewer proxy
     app.state.viewer_door = viewer.ViewerDoor()
 
-    for router in (recording_routes.router, replay.router, missions_routes.router, *extra_routers):
+    for router in (recordings.router, replay.router, missions.router, *extra_routers):
         app.include_router(router, prefix="/api/v1")  # before the static files
 
     @app.get("/register_service", include_in_schema=False)

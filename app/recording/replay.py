@@ -1,4 +1,5 @@
-"""Websocket /api/v1/ws/replay/{run_id}: a recorded run played back as dashboard frames.
+"""A recorded run played back as dashboard frames: the replay's logic (the websocket route is
+app/api/routes/replay.py, ``/api/v1/ws/replay/{run_id}``).
 
 Read-only and per connection (one browser tab): the recorded ticks of the run are sent as
 frames in the shape of the telemetry websocket (``app.api.ws``: ``{"type": "frame", "seq",
@@ -22,23 +23,14 @@ Nothing here touches the runtime or the control lease: a replay cannot command t
 
 from __future__ import annotations
 
-import asyncio
 import bisect
-import contextlib
 import json
 import math
-import sqlite3
-import time
 from dataclasses import dataclass
 from typing import Any
 
-from fastapi import APIRouter, WebSocket, WebSocketDisconnect
-
-from app.api.deps import ws_accept
 from app.recording import schema
-from app.recording.store import RunInfo, RunNotFound, RunStore
-
-router = APIRouter(tags=["recordings"])
+from app.recording.store import RunInfo, RunStore
 
 CLOSE_NOT_FOUND = 4404
 MIN_SPEED = 0.25
@@ -63,7 +55,7 @@ def _int(row: tuple[Any, ...], name: str) -> int | None:
 
 
 def state_from_row(row: tuple[Any, ...], run: RunInfo) -> dict[str, Any]:
-    """The ``StateOut`` fields (app.api.schemas.state_dict) of one recorded tick row (in
+    """The ``StateOut`` fields (as app.api.schemas.state_dict) of one recorded tick row (in
     :data:`app.recording.schema.TICK_NAMES` order); what the row does not hold is None."""
     c = _COL
     alarms = [a for a in str(row[c["alarms"]] or "").split(",") if a]
@@ -242,7 +234,8 @@ class ReplayCursor:
             self.speed = op.value
 
 
-def _load_index(store: RunStore, run_id: int) -> tuple[RunInfo, list[int], list[float]]:
+def load_index(store: RunStore, run_id: int) -> tuple[RunInfo, list[int], list[float]]:
+    """The run and its ticks' seq and t_s (a monotonic time axis; RunNotFound)."""
     run = store.get_run(run_id)
     seqs: list[int] = []
     times: list[float] = []
@@ -254,7 +247,8 @@ def _load_index(store: RunStore, run_id: int) -> tuple[RunInfo, list[int], list[
     return run, seqs, times
 
 
-def _fetch_row(store: RunStore, run_id: int, seq: int) -> tuple[Any, ...] | None:
+def fetch_row(store: RunStore, run_id: int, seq: int) -> tuple[Any, ...] | None:
+    """One tick row of the run (None: deleted meanwhile)."""
     conn = schema.connect(str(store.path))  # as RunStore: WAL, readers never block
     try:
         conn.execute("PRAGMA busy_timeout=5000")
@@ -265,134 +259,3 @@ def _fetch_row(store: RunStore, run_id: int, seq: int) -> tuple[Any, ...] | None
         return row
     finally:
         conn.close()
-
-
-async def _close(websocket: WebSocket, code: int, reason: str) -> None:
-    with contextlib.suppress(Exception):
-        await websocket.close(code=code, reason=reason[:120])
-
-
-@router.websocket("/ws/replay/{run_id}")
-async def replay(websocket: WebSocket, run_id: int) -> None:
-    accepted = await ws_accept(websocket)
-    if accepted is None:
-        return
-    console, who = accepted
-    store = RunStore(console.settings.data_dir)
-    try:
-        run, seqs, times = await asyncio.to_thread(_load_index, store, run_id)
-    except RunNotFound as exc:
-        await _close(websocket, CLOSE_NOT_FOUND, str(exc))
-        return
-    except sqlite3.Error as exc:
-        await _close(websocket, CLOSE_NOT_FOUND, f"recordings unreadable: {exc}")
-        return
-    if not seqs:
-        await _close(websocket, CLOSE_NOT_FOUND, f"run {run_id} has no ticks")
-        return
-    cursor = ReplayCursor(seqs, times, time.monotonic())
-    period_s = 1.0 / max(1.0, float(console.settings.ws_rate_hz))
-    inbox: asyncio.Queue[str | None] = asyncio.Queue()
-
-    async def receive() -> None:
-        while True:
-            try:
-                msg = await websocket.receive()
-            except (WebSocketDisconnect, RuntimeError, KeyError):
-                await inbox.put(None)
-                return
-            if msg.get("type") == "websocket.disconnect":
-                await inbox.put(None)
-                return
-            text = msg.get("text")
-            await inbox.put(text if isinstance(text, str) else "\x00binary")
-
-    def meta(clock_s: float) -> dict[str, Any]:
-        return {
-            "replay": True,
-            "run_id": run.id,
-            "run_t0_s": cursor.t0_s,
-            "run_t1_s": cursor.t1_s,
-            "position_s": cursor.position_s,
-            "speed": cursor.speed,
-            "playing": cursor.playing,
-            "ended": cursor.ended,
-            "clock_s": clock_s,
-        }
-
-    async def send(kind: str, clock_s: float, **extra: Any) -> int:
-        i = cursor.index()
-        row = await asyncio.to_thread(_fetch_row, store, run_id, seqs[i])
-        if row is None:  # deleted meanwhile
-            raise RunNotFound(f"run {run_id} was deleted")
-        state = state_from_row(row, run)
-        frame = {
-            "type": kind,
-            "seq": state["seq"],
-            "ts": state["wall_time_s"],
-            "state": state,
-            "lease": None,
-            **meta(clock_s),
-            **extra,
-        }
-        await websocket.send_text(json.dumps(frame, allow_nan=False, separators=(",", ":")))
-        return i
-
-    receiver = asyncio.create_task(receive())
-    try:
-        now = time.monotonic()
-        last_i = await send(
-            "snapshot",
-            now,
-            role=who.role.value,
-            session=who.session,
-            name=who.name,
-            run=run.as_dict(),
-        )
-        last_sent = now
-        next_at = now + period_s
-        while True:
-            timeout = max(0.0, next_at - time.monotonic())
-            try:
-                text = await asyncio.wait_for(inbox.get(), timeout)
-            except TimeoutError:
-                text = ""
-            now = time.monotonic()
-            changed = False
-            if text is None:
-                break
-            if text:
-                try:
-                    if text == "\x00binary":
-                        raise BadMessageError("binary messages are not understood; send JSON text")
-                    op = parse_op(text, cursor.t0_s, cursor.t1_s)
-                except BadMessageError as exc:
-                    err = {"type": "error", "detail": str(exc), **meta(now)}
-                    await websocket.send_text(json.dumps(err, allow_nan=False))
-                    continue
-                if op.op == "ping":
-                    await websocket.send_text('{"type":"pong","replay":true}')
-                    continue
-                cursor.apply(op, now)
-                changed = True
-            if not changed and now < next_at:
-                continue
-            was_playing = cursor.playing
-            cursor.advance(now)
-            i = cursor.index()
-            stale = now - last_sent >= KEEPALIVE_S
-            if changed or i != last_i or was_playing != cursor.playing or stale:
-                last_i = await send("frame", now)
-                last_sent = now
-            if not changed:
-                next_at = max(next_at + period_s, now + 0.5 * period_s)
-    except (WebSocketDisconnect, RuntimeError, ConnectionError):
-        pass
-    except RunNotFound as exc:
-        await _close(websocket, CLOSE_NOT_FOUND, str(exc))
-    finally:
-        receiver.cancel()
-        with contextlib.suppress(BaseException):
-            await receiver
-        if websocket.client_state.name == "CONNECTED":
-            await _close(websocket, 1000, "")

@@ -11,9 +11,9 @@ from typing import Any
 from fastapi import FastAPI
 
 from app.api.main import create_app
+from app.api.routes import missions as mission_routes
+from app.api.routes import recordings as recording_routes
 from app.api.settings import Settings
-from app.missions import routes as mission_routes
-from app.recording import routes as recording_routes
 from app.recording.recorder import recorder_for
 from app.recording.wiring import RecordedRuntime
 from app.runtime.clock import RealTimeClock

@@ -13,8 +13,8 @@ from pathlib import Path
 import uvicorn
 
 from app.api.main import create_app, default_runtime_factory
+from app.api.routes import recordings as recording_routes
 from app.api.settings import Settings
-from app.recording import routes as recording_routes
 from app.recording.wiring import recording_runtime_factory
 
 OPERATOR = "operator-token-kill9-for-tetherctl-tests"

@@ -8,10 +8,10 @@
 * ``DELETE /missions/{id}`` — cancel (feeder to hold); any operator, no lease (like STOP).
 * ``POST /missions/{id}/resume`` — continue a mission paused by a manual command (lease).
 
-One :class:`MissionRunner` per console, created on first use and kept in
-``app.state.mission_runner``; its events go into the recording when the runtime is a
+One :class:`~app.missions.runner.MissionRunner` per console, ``Console.missions``, built by the
+lifespan (app/api/main.py): its events go into the recording when the runtime is a
 :class:`~app.recording.wiring.RecordedRuntime`, which also pauses the mission on any manual
-command (otherwise the console must call ``runner.notify_manual_command(command)``).
+command.
 """
 
 from __future__ import annotations
@@ -19,20 +19,13 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
-from fastapi import APIRouter, Body, HTTPException, Request
+from fastapi import APIRouter, Body, HTTPException
 from fastapi.responses import JSONResponse
 from pydantic import BaseModel
 
-from app.api.deps import Console, ConsoleDep, OperatorDep, PrincipalDep
+from app.api.deps import ConsoleDep, OperatorDep, PrincipalDep
 from app.missions.model import MissionInvalid, mission_schema, parse_mission
-from app.missions.runner import (
-    MissionBusy,
-    MissionNotFound,
-    MissionRefused,
-    MissionRunner,
-    MissionStatus,
-)
-from app.recording.wiring import recorder_of
+from app.missions.runner import MissionBusy, MissionNotFound, MissionRefused, MissionStatus
 
 router = APIRouter(tags=["missions"])
 
@@ -59,27 +52,6 @@ def _out(status: MissionStatus) -> MissionOut:
     d["state"] = status.state.value
     d["log"] = list(status.log)
     return MissionOut.model_validate(d)
-
-
-def runner_of(request: Request, console: Console) -> MissionRunner:
-    """The console's mission runner (created on first use for this console's runtime)."""
-    state = request.app.state
-    runner: MissionRunner | None = getattr(state, "mission_runner", None)
-    if runner is None or runner.runtime is not console.runtime:
-        rec = recorder_of(console.runtime)
-
-        def sink(kind: str, payload: dict[str, Any], t_s: float | None) -> None:
-            if rec is not None:
-                rec.record_event(kind, payload, source="mission", t_s=t_s)
-
-        runner = MissionRunner(
-            console.runtime, on_event=sink, command_timeout_s=console.settings.command_timeout_s
-        )
-        listeners = getattr(console.runtime, "command_listeners", None)
-        if isinstance(listeners, list):
-            listeners.append(runner.notify_manual_command)
-        state.mission_runner = runner
-    return runner
 
 
 class JSONSchemaResponse(JSONResponse):
@@ -110,7 +82,6 @@ def get_schema(console: ConsoleDep, who: PrincipalDep) -> JSONSchemaResponse:
     },
 )
 async def post_mission(
-    request: Request,
     console: ConsoleDep,
     who: OperatorDep,
     body: dict[str, Any] = Body(..., description="a mission document (see /missions/schema)"),  # noqa: B008
@@ -121,9 +92,8 @@ async def post_mission(
         await console.audit.arecord(who, "mission.start", None, False, 422, str(exc))
         return JSONResponse(status_code=422, content={"detail": exc.errors})
     console.lease.ensure(who)  # LeaseError -> 409
-    runner = runner_of(request, console)
     try:
-        status = runner.start(mission)
+        status = console.missions.start(mission)
     except (MissionBusy, MissionRefused) as exc:
         audit_body = {"name": mission.name}
         await console.audit.arecord(who, "mission.start", audit_body, False, 409, str(exc))
@@ -134,18 +104,14 @@ async def post_mission(
 
 
 @router.get("/missions", response_model=list[MissionOut], summary="Recent missions")
-async def list_missions(
-    request: Request, console: ConsoleDep, who: PrincipalDep
-) -> list[MissionOut]:
-    return [_out(s) for s in runner_of(request, console).list()]
+async def list_missions(console: ConsoleDep, who: PrincipalDep) -> list[MissionOut]:
+    return [_out(s) for s in console.missions.list()]
 
 
 @router.get("/missions/{mission_id}", response_model=MissionOut, summary="A mission's progress")
-async def get_mission(
-    mission_id: str, request: Request, console: ConsoleDep, who: PrincipalDep
-) -> MissionOut:
+async def get_mission(mission_id: str, console: ConsoleDep, who: PrincipalDep) -> MissionOut:
     try:
-        return _out(runner_of(request, console).status(mission_id))
+        return _out(console.missions.status(mission_id))
     except MissionNotFound as exc:
         raise HTTPException(404, str(exc)) from None
 
@@ -153,11 +119,9 @@ async def get_mission(
 @router.delete(
     "/missions/{mission_id}", response_model=MissionOut, summary="Cancel (feeder to hold)"
 )
-async def cancel_mission(
-    mission_id: str, request: Request, console: ConsoleDep, who: OperatorDep
-) -> MissionOut:
+async def cancel_mission(mission_id: str, console: ConsoleDep, who: OperatorDep) -> MissionOut:
     try:
-        status = await runner_of(request, console).cancel(mission_id, f"cancelled by {who.name}")
+        status = await console.missions.cancel(mission_id, f"cancelled by {who.name}")
     except MissionNotFound as exc:
         raise HTTPException(404, str(exc)) from None
     await console.audit.arecord(who, "mission.cancel", {"id": mission_id}, True, 200)
@@ -167,12 +131,10 @@ async def cancel_mission(
 @router.post(
     "/missions/{mission_id}/resume", response_model=MissionOut, summary="Resume a paused mission"
 )
-async def resume_mission(
-    mission_id: str, request: Request, console: ConsoleDep, who: OperatorDep
-) -> MissionOut:
+async def resume_mission(mission_id: str, console: ConsoleDep, who: OperatorDep) -> MissionOut:
     console.lease.ensure(who)
     try:
-        status = runner_of(request, console).resume(mission_id)
+        status = console.missions.resume(mission_id)
     except MissionNotFound as exc:
         raise HTTPException(404, str(exc)) from None
     await console.audit.arecord(who, "mission.resume", {"id": mission_id}, True, 200)
