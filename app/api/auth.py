@@ -24,7 +24,7 @@ from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Protocol, TypedDict
 
 from app.jsonable import to_jsonable
 
@@ -72,10 +72,18 @@ class Credential:
     person: str | None = None  # a named user (app.api.users): the audit names them
 
 
+class UserDirectory(Protocol):
+    """Named, persistent secrets (``app.api.users.UserStore``)."""
+
+    def identify(self, token: str) -> Credential | None: ...
+
+
 class TokenAuthority:
     """Maps bearer tokens to credentials (constant-time comparison of every known token)."""
 
-    def __init__(self, operator_token: str, viewer_token: str, users: Any = None) -> None:
+    def __init__(
+        self, operator_token: str, viewer_token: str, users: UserDirectory | None = None
+    ) -> None:
         if operator_token == viewer_token:
             raise ValueError("operator and viewer tokens must differ")
         self._tokens = (
@@ -241,6 +249,34 @@ class ControlLease:
 RECENT_EVENTS = 12  # accepted entries kept for the consoles' announcements
 
 
+class AuditEntry(TypedDict):
+    """One line of the audit log (``AuditEntryOut`` on the wire); ``body`` is JSON-able."""
+
+    wall_time_s: float
+    time: str  # UTC, ISO 8601
+    role: str | None
+    session: str | None
+    name: str | None
+    client: str | None
+    action: str
+    body: object
+    accepted: bool
+    status: int
+    reason: str
+
+
+class AnnouncedEvent(TypedDict):
+    """An accepted command as every console announces it (the session as its tag only)."""
+
+    id: int
+    wall_time_s: float
+    name: str | None
+    tag: str | None
+    action: str
+    reason: str
+    body: object
+
+
 class AuditLog:
     """Append-only JSONL file: one line per command (who, what, when, accepted/refused).
 
@@ -251,20 +287,20 @@ class AuditLog:
         self.path = path
         path.parent.mkdir(parents=True, exist_ok=True)
         self._lock = threading.Lock()
-        self._recent: list[dict[str, Any]] = []
+        self._recent: list[AnnouncedEvent] = []
         self.version = 0  # counts accepted entries
 
     def record(
         self,
         who: Principal | None,
         action: str,
-        body: Any,
+        body: object,
         accepted: bool,
         status: int,
         reason: str = "",
-    ) -> dict[str, Any]:
+    ) -> AuditEntry:
         now = time.time()
-        entry = {
+        entry: AuditEntry = {
             "wall_time_s": now,
             "time": time.strftime("%Y-%m-%dT%H:%M:%S", time.gmtime(now))
             + f".{int(now % 1 * 1000):03d}Z",
@@ -285,7 +321,7 @@ class AuditLog:
             os.fsync(fh.fileno())
             if accepted:
                 self.version += 1
-                shown = {
+                shown: AnnouncedEvent = {
                     "id": self.version,
                     "wall_time_s": now,
                     "name": entry["name"],
@@ -297,7 +333,7 @@ class AuditLog:
                 self._recent = [*self._recent[-(RECENT_EVENTS - 1) :], shown]
         return entry
 
-    def recent(self) -> list[dict[str, Any]]:
+    def recent(self) -> list[AnnouncedEvent]:
         """The newest accepted entries, oldest first: id, wall_time_s, name, tag (of the
         session), action, reason, body."""
         with self._lock:
@@ -307,16 +343,17 @@ class AuditLog:
         self,
         who: Principal | None,
         action: str,
-        body: Any,
+        body: object,
         accepted: bool,
         status: int,
         reason: str = "",
-    ) -> dict[str, Any]:
+    ) -> AuditEntry:
         """:meth:`record` from async code: the write and its fsync run in a worker thread, so
         a slow disk never stalls the event loop that serves every console."""
         return await asyncio.to_thread(self.record, who, action, body, accepted, status, reason)
 
-    def tail(self, n: int) -> list[dict[str, Any]]:
+    def tail(self, n: int) -> list[AuditEntry]:
+        """The newest ``n`` lines of the log, as written."""
         if not self.path.exists():
             return []
         with self._lock:

@@ -1,4 +1,5 @@
-"""What the routes depend on: the `Console` (runtime + security + config store) and the caller.
+"""What the routes depend on: the `Console` (the runtime, who may call and command, the config
+store, the missions) and the caller.
 
 Routes get them through `Annotated[..., Depends(...)]` aliases; tests pass settings or a runtime
 factory to `create_app`, they never patch modules.
@@ -18,6 +19,7 @@ from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from starlette.requests import HTTPConnection
 
 from app.api.auth import (
+    AnnouncedEvent,
     AuditLog,
     ControlLease,
     LeaseError,
@@ -34,7 +36,7 @@ from app.api.settings import Settings
 from app.fileio import atomic_write_text
 from app.missions.runner import MissionRunner
 from app.runtime.api import RuntimeAPI
-from controller.commands import CommandResult, OperatorCommand, SetTargets, Stop
+from controller.commands import CommandResult, OperatorCommand, Stop
 
 SESSION_HEADER = "X-Tether-Session"
 NAME_HEADER = "X-Tether-Name"
@@ -68,47 +70,76 @@ class ConfigStore:
 
 
 @dataclass
+class Callers:
+    """Who is calling: the credentials (the two tokens, the named users) and the sessions
+    bound to them (:meth:`principal`)."""
+
+    tokens: TokenAuthority
+    sessions: SessionBook = field(default_factory=SessionBook)
+
+    def principal(
+        self, token: str | None, session: str | None, name: str | None, client: str
+    ) -> Principal:
+        """The caller behind ``token``, in ``session`` (bound to its credential on first use;
+        a session of another credential is refused with 403)."""
+        credential = self.tokens.identify(token)
+        if credential is None:
+            raise HTTPException(
+                401,
+                "missing or invalid token" if token else "authentication required",
+                headers={"WWW-Authenticate": "Bearer"},
+            )
+        if session is not None and not _SESSION_RE.match(session):
+            raise HTTPException(422, f"{SESSION_HEADER}: 1-64 letters, digits, '-' or '_'")
+        if name is not None and not _NAME_RE.match(name):
+            raise HTTPException(422, f"{NAME_HEADER}: 1-40 letters, digits, spaces or .@-_")
+        # the default session cannot be claimed by a client (':' is not allowed in session ids)
+        session = session or f"{credential.id}:default"
+        try:
+            self.sessions.bind(session, credential.id)
+        except SessionTaken as exc:
+            raise HTTPException(403, str(exc)) from None
+        role = credential.role
+        # a named user is who the secret says, whatever name the client declares
+        display = credential.person or name or f"{role.value}@{client or 'local'}"
+        return Principal(role, session, display, client, credential.id)
+
+
+@dataclass
+class AlarmAcks:
+    """The shared acknowledgements of the active alarms (``alarm_key`` -> who), with a version
+    that the shared telemetry frames follow."""
+
+    by_key: dict[str, str] = field(default_factory=dict)
+    version: int = 0
+
+    def acknowledge(self, key: str, who: Principal) -> None:
+        """One alarm acknowledged for everybody (kept bounded: oldest dropped)."""
+        self.by_key[key] = who.name
+        while len(self.by_key) > 500:
+            self.by_key.pop(next(iter(self.by_key)))
+        self.version += 1
+
+
+@dataclass
 class Console:
-    """Everything a request handler may touch, built by the lifespan."""
+    """What a request handler may touch, built by the lifespan."""
 
     settings: Settings
     runtime: RuntimeAPI
-    tokens: TokenAuthority
+    callers: Callers
     lease: ControlLease
     audit: AuditLog
     config_store: ConfigStore
     missions: MissionRunner  # the console's one mission runner
-    trajectories: list[str] = field(default_factory=list)
-    viewer_url: str | None = None
     setup_required: str | None = None  # "no hardware configured: ..." (commands refused)
-    sessions: SessionBook = field(default_factory=SessionBook)
+    alarms: AlarmAcks = field(default_factory=AlarmAcks)
     frames: FrameCache = field(default_factory=FrameCache)  # shared by the telemetry sockets
-    acked_alarms: dict[str, str] = field(default_factory=dict)  # alarm_key -> who
-    ack_version: int = 0
-    # the operator targets the core holds, as last accepted (the status does not carry them)
-    targets: dict[str, float | None] = field(
-        default_factory=lambda: {"gap_override_m": None, "max_line_speed_m_s": None}
-    )
 
-    def feed(self) -> tuple[int, dict[str, Any]]:
-        """What every console shows besides the state: the newest accepted commands (who
-        changed what: announcements) and the active operator targets; with its version."""
-        return self.audit.version, {"events": self.audit.recent(), "targets": dict(self.targets)}
-
-    def _note_targets(self, command: SetTargets) -> None:
-        if command.gap_override_m is not None:
-            self.targets["gap_override_m"] = float(command.gap_override_m)
-        if command.clear_gap_override:
-            self.targets["gap_override_m"] = None
-        if command.max_line_speed_m_s is not None:
-            self.targets["max_line_speed_m_s"] = float(command.max_line_speed_m_s)
-
-    def acknowledge(self, key: str, who: Principal) -> None:
-        """Shared acknowledgement of one alarm (kept bounded: oldest dropped)."""
-        self.acked_alarms[key] = who.name
-        while len(self.acked_alarms) > 500:
-            self.acked_alarms.pop(next(iter(self.acked_alarms)))
-        self.ack_version += 1
+    def feed(self) -> tuple[int, list[AnnouncedEvent]]:
+        """What every console announces besides the state: the newest accepted commands (who
+        changed what), with its version."""
+        return self.audit.version, self.audit.recent()
 
     async def command(
         self,
@@ -139,8 +170,6 @@ class Console:
             await self.audit.arecord(who, action, body, False, 503, "no tick answered in time")
             raise TickTimeout("the control loop did not answer in time") from None
         status = 200 if result.accepted else 409
-        if result.accepted and isinstance(command, SetTargets):
-            self._note_targets(command)
         await self.audit.arecord(who, action, body, result.accepted, status, result.reason)
         if not result.accepted:
             raise CommandRefused(result.reason)
@@ -148,7 +177,8 @@ class Console:
 
 
 def console_of(conn: HTTPConnection) -> Console:
-    console: Console | None = getattr(conn.app.state, "console", None)
+    """The running console (app.state.console: None while it starts or stops)."""
+    console: Console | None = conn.app.state.console
     if console is None:
         raise HTTPException(503, "the console is starting or stopping")
     return console
@@ -161,39 +191,7 @@ def get_console(request: Request) -> Console:
 ConsoleDep = Annotated[Console, Depends(get_console)]
 
 
-def principal_from(
-    console: Console,
-    token: str | None,
-    session: str | None,
-    name: str | None,
-    client: str,
-) -> Principal:
-    """The caller behind ``token``, in ``session`` (bound to its credential on first use; a
-    session of another credential is refused with 403)."""
-    credential = console.tokens.identify(token)
-    if credential is None:
-        raise HTTPException(
-            401,
-            "missing or invalid token" if token else "authentication required",
-            headers={"WWW-Authenticate": "Bearer"},
-        )
-    if session is not None and not _SESSION_RE.match(session):
-        raise HTTPException(422, f"{SESSION_HEADER}: 1-64 letters, digits, '-' or '_'")
-    if name is not None and not _NAME_RE.match(name):
-        raise HTTPException(422, f"{NAME_HEADER}: 1-40 letters, digits, spaces or .@-_")
-    # the default session cannot be claimed by a client (':' is not allowed in session ids)
-    session = session or f"{credential.id}:default"
-    try:
-        console.sessions.bind(session, credential.id)
-    except SessionTaken as exc:
-        raise HTTPException(403, str(exc)) from None
-    role = credential.role
-    # a named user is who the secret says, whatever name the client declares
-    display = credential.person or name or f"{role.value}@{client or 'local'}"
-    return Principal(role, session, display, client, credential.id)
-
-
-# the bearer scheme in OpenAPI (/docs gets an Authorize button); the check is principal_from's
+# the bearer scheme in OpenAPI (/docs gets an Authorize button); the check is Callers.principal's
 BEARER = HTTPBearer(
     auto_error=False,
     description="An operator token (commands) or a viewer token (read only).",
@@ -203,8 +201,7 @@ BearerDep = Annotated[HTTPAuthorizationCredentials | None, Depends(BEARER)]
 
 def get_principal(request: Request, console: ConsoleDep, bearer: BearerDep) -> Principal:
     client = request.client.host if request.client else ""
-    who = principal_from(
-        console,
+    who = console.callers.principal(
         bearer.credentials if bearer is not None else None,
         request.headers.get(SESSION_HEADER),
         request.headers.get(NAME_HEADER),
@@ -257,4 +254,4 @@ def ws_principal(websocket: WebSocket, console: Console) -> Principal:
     q = websocket.query_params
     token = q.get("token") or bearer_token(websocket.headers.get("authorization"))
     client = websocket.client.host if websocket.client else ""
-    return principal_from(console, token, q.get("session"), q.get("name"), client)
+    return console.callers.principal(token, q.get("session"), q.get("name"), client)

@@ -5,10 +5,9 @@ from __future__ import annotations
 
 import dataclasses
 import json
-from typing import Any
 
-from app.api.auth import ControlLease
-from app.api.schemas import state_dict
+from app.api.auth import AnnouncedEvent, ControlLease
+from app.api.schemas import active_targets, state_dict
 from app.runtime.api import RuntimeSnapshot
 
 
@@ -16,7 +15,7 @@ class FrameCache:
     """The JSON text of the newest frame, built once per (tick, lease state, acknowledgements)."""
 
     def __init__(self) -> None:
-        self._key: tuple[Any, ...] | None = None
+        self._key: tuple[object, ...] | None = None
         self._text = ""
         self.encoded = 0
 
@@ -26,9 +25,10 @@ class FrameCache:
         lease: ControlLease,
         acked: dict[str, str],
         ack_version: int,
-        feed: tuple[int, dict[str, Any]] = (0, {}),
+        feed: tuple[int, list[AnnouncedEvent]] = (0, []),
     ) -> str:
-        """``feed``: (version, fields) added to the frame (the console's events and targets)."""
+        """``feed``: (version, events) of the console's announcements; the frame also carries
+        the operator's targets the core holds (from the snapshot's status)."""
         view = lease.view()
         key = (snap.seq, view.holder_tag, view.requested_by, ack_version, feed[0])
         if key != self._key:
@@ -42,7 +42,8 @@ class FrameCache:
                     "ts": snap.wall_time_s,
                     "state": state_dict(snap, acked),
                     "lease": shown,
-                    **feed[1],
+                    "events": feed[1],
+                    "targets": active_targets(snap.status),
                 },
                 allow_nan=False,
                 separators=(",", ":"),

@@ -25,7 +25,7 @@ from fastapi.staticfiles import StaticFiles
 
 from app.api import errors, viewer
 from app.api.auth import AuditLog, ControlLease, Principal, Role, TokenAuthority
-from app.api.deps import ConfigStore, Console
+from app.api.deps import Callers, ConfigStore, Console
 from app.api.edge import EdgeGuard, EdgePolicy
 from app.api.routes import commands, lease, missions, recordings, replay, sim, status
 from app.api.routes import config as config_routes
@@ -38,7 +38,6 @@ from app.recording.wiring import RecordedRuntime, recorder_of
 from app.runtime.api import RuntimeAPI
 from controller.commands import Stop
 from controller.config import ControllerConfig
-from controller.trajectories import TRAJECTORIES
 
 log = logging.getLogger(__name__)
 
@@ -231,13 +230,11 @@ def create_app(
             setup_required=built.setup_required if isinstance(built, UnconfiguredRuntime) else None,
             settings=settings,
             runtime=runtime,
-            tokens=tokens,
+            callers=Callers(tokens),
             lease=ControlLease(settings.lease_timeout_s),
             audit=AuditLog(settings.data_dir / "audit.jsonl"),
             config_store=ConfigStore(settings.data_dir / "controller-config.json"),
             missions=mission_runner(runtime, settings),
-            trajectories=sorted(TRAJECTORIES) if runtime.plant_kind == "sim" else [],
-            viewer_url=settings.resolved_viewer_url() if settings.viewer_enabled else None,
         )
         scene: Any = None
         watchdog: asyncio.Task[None] | None = None
@@ -282,7 +279,8 @@ def create_app(
         lifespan=lifespan,
     )
     app.state.settings = settings
-    app.state.console = None
+    app.state.console = None  # the lifespan's Console while it runs (app.api.deps.console_of)
+    app.state.scene = None  # the 3D view while it runs (app.api.viewer)
     app.add_middleware(EdgeGuard, policy=lambda: policy)  # outermost: before any body is read
     errors.install(app)
     api = APIRouter(prefix="/api/v1")

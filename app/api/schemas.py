@@ -10,7 +10,7 @@ line-speed limit, a stale sensor) are the core's to refuse (409 with its reason)
 from __future__ import annotations
 
 import math
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, TypedDict
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
@@ -27,7 +27,7 @@ from app.wire import (
     Thrust,
     bounded,
 )
-from controller.commands import Mode
+from controller.commands import ControllerStatus, Mode
 
 
 class _In(BaseModel):
@@ -421,6 +421,22 @@ def state_dict(snap: Any, acked: dict[str, str] | None = None) -> dict[str, Any]
             "rov_command": plain(sim.rov_command),
             "current_m_s": [finite_or_none(c) for c in sim.current_m_s],
         },
+    }
+
+
+class ActiveTargets(TypedDict):
+    """The operator's targets the core holds (``ControllerStatus``), as the consoles show them."""
+
+    gap_override_m: float | None
+    max_line_speed_m_s: float | None
+
+
+def active_targets(status: ControllerStatus) -> ActiveTargets:
+    """The active operator targets of one status: the fixed gap target, the line-speed limit
+    (None: not set)."""
+    return {
+        "gap_override_m": finite_or_none(status.gap_override_m),
+        "max_line_speed_m_s": finite_or_none(status.max_line_speed_m_s),
     }
 
 

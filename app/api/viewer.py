@@ -33,7 +33,7 @@ import urllib.error
 import urllib.request
 from collections import OrderedDict
 from collections.abc import Callable
-from typing import Any
+from typing import Protocol
 
 import websockets
 from fastapi import APIRouter, HTTPException, Request, Response, WebSocket
@@ -44,7 +44,13 @@ from websockets.asyncio.client import ClientConnection, connect
 from websockets.typing import Subprotocol
 
 from app.api.auth import Role
-from app.api.deps import WS_CLOSE_GOING_AWAY, WS_CLOSE_UNAUTHORIZED, Console, PrincipalDep
+from app.api.deps import (
+    WS_CLOSE_GOING_AWAY,
+    WS_CLOSE_UNAUTHORIZED,
+    Console,
+    PrincipalDep,
+    console_of,
+)
 
 router = APIRouter(tags=["3D view"])
 
@@ -125,7 +131,7 @@ def cookie_role(console: Console, value: str | None, now_s: float) -> Role | Non
 
 def _bearer_role(conn: HTTPConnection, console: Console) -> Role | None:
     scheme, _, token = (conn.headers.get("authorization") or "").partition(" ")
-    return console.tokens.role_of(token.strip()) if scheme.lower() == "bearer" else None
+    return console.callers.tokens.role_of(token.strip()) if scheme.lower() == "bearer" else None
 
 
 def caller_role(conn: HTTPConnection, console: Console) -> Role | None:
@@ -135,11 +141,18 @@ def caller_role(conn: HTTPConnection, console: Console) -> Role | None:
     )
 
 
-def _running(conn: HTTPConnection) -> tuple[Console, Any]:
-    console: Console | None = getattr(conn.app.state, "console", None)
-    if console is None:
-        raise HTTPException(503, "the console is starting or stopping")
-    scene = getattr(conn.app.state, "scene", None)
+class Scene(Protocol):
+    """The 3D view's server as the proxy sees it (``app.scene3d.SceneView``)."""
+
+    @property
+    def port(self) -> int:
+        """Its internal port on the loopback."""
+        ...
+
+
+def _running(conn: HTTPConnection) -> tuple[Console, Scene]:
+    console = console_of(conn)
+    scene: Scene | None = conn.app.state.scene
     if scene is None:
         raise HTTPException(404, "the 3D view is disabled")
     return console, scene

@@ -23,7 +23,7 @@ import json
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 
 from app.api.deps import WS_CLOSE_GOING_AWAY, ws_accept
-from app.api.schemas import state_dict
+from app.api.schemas import active_targets, state_dict
 from app.runtime.api import SubscriptionClosed
 
 router = APIRouter(tags=["telemetry"])
@@ -91,13 +91,14 @@ async def telemetry(websocket: WebSocket) -> None:
                     "type": "snapshot",
                     "seq": snap.seq,
                     "ts": snap.wall_time_s,
-                    "state": state_dict(snap, console.acked_alarms),
+                    "state": state_dict(snap, console.alarms.by_key),
                     "lease": lease,
                     "role": who.role.value,
                     "session": who.session,
                     "session_tag": who.session_tag,
                     "name": who.name,
-                    **console.feed()[1],
+                    "events": console.feed()[1],
+                    "targets": active_targets(snap.status),
                 },
                 allow_nan=False,
             )
@@ -119,7 +120,11 @@ async def telemetry(websocket: WebSocket) -> None:
                 continue  # not due yet at this rate: skip the tick
             await websocket.send_text(
                 cache.frame(
-                    snap, console.lease, console.acked_alarms, console.ack_version, console.feed()
+                    snap,
+                    console.lease,
+                    console.alarms.by_key,
+                    console.alarms.version,
+                    console.feed(),
                 )
             )
             inflight += 1

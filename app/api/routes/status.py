@@ -20,6 +20,7 @@ from app.api.schemas import (
     state_dict,
 )
 from controller.commands import Mode
+from controller.trajectories import TRAJECTORIES
 
 router = APIRouter(tags=["status"])
 
@@ -55,7 +56,7 @@ def health(console: ConsoleDep) -> HealthOut:
 @router.get("/state", response_model=StateOut, summary="Newest state of the loop")
 def state(console: ConsoleDep, who: PrincipalDep) -> StateOut:
     del who
-    return StateOut.model_validate(state_dict(console.runtime.latest(), console.acked_alarms))
+    return StateOut.model_validate(state_dict(console.runtime.latest(), console.alarms.by_key))
 
 
 @router.get("/info", response_model=ConsoleInfoOut, summary="What the dashboard needs to start")
@@ -64,12 +65,12 @@ def info(console: ConsoleDep, who: PrincipalDep) -> ConsoleInfoOut:
     s = console.settings
     return ConsoleInfoOut(
         plant_kind=console.runtime.plant_kind,
-        viewer_url=console.viewer_url,
+        viewer_url=s.resolved_viewer_url() if s.viewer_enabled else None,
         ws_rate_hz=s.ws_rate_hz,
         release_confirm_s=s.release_confirm_s,
         lease_timeout_s=s.lease_timeout_s,
         modes=[m.value for m in Mode if m is not Mode.RELEASE],
-        trajectories=console.trajectories,
+        trajectories=sorted(TRAJECTORIES) if console.runtime.plant_kind == "sim" else [],
         setup_required=console.setup_required,
     )
 
@@ -105,6 +106,6 @@ def ack_alarm(body: AlarmAckIn, console: ConsoleDep, who: OperatorDep) -> AlarmA
     if key not in active:
         console.audit.record(who, "alarm.ack", body.model_dump(), False, 422, "not active")
         raise InvalidValue(("code",), f"no active alarm {body.code} since {body.since_t_s}")
-    console.acknowledge(key, who)
+    console.alarms.acknowledge(key, who)
     console.audit.record(who, "alarm.ack", body.model_dump(), True, 200)
     return AlarmAckOut(acknowledged=key, by=who.name)
