@@ -22,6 +22,7 @@ from typing import Any
 from fastapi import APIRouter, FastAPI
 from fastapi.responses import FileResponse
 from fastapi.staticfiles import StaticFiles
+from starlette.routing import BaseRoute
 
 from app.api import errors, viewer
 from app.api.auth import AuditLog, ControlLease, Principal, Role, TokenAuthority
@@ -196,6 +197,21 @@ def mission_runner(runtime: RuntimeAPI, settings: Settings) -> MissionRunner:
     return runner
 
 
+def _include(app: FastAPI, router: APIRouter) -> list[BaseRoute]:
+    """Mount ``router`` under /api/v1 for one lifespan; returns what :func:`_remove` takes
+    away again (the OpenAPI document follows: FastAPI rebuilds it when the routes change)."""
+    before = len(app.router.routes)
+    app.include_router(router, prefix="/api/v1")
+    return app.router.routes[before:]
+
+
+def _remove(app: FastAPI, routes: list[BaseRoute]) -> None:
+    """The routes of :func:`_include` gone (404), and from the OpenAPI document."""
+    if routes:
+        app.router.routes[:] = [r for r in app.router.routes if all(r is not x for x in routes)]
+        app.openapi_schema = None
+
+
 def create_app(
     settings: Settings | None = None,
     runtime_factory: RuntimeFactory | None = None,
@@ -238,8 +254,11 @@ def create_app(
         )
         scene: Any = None
         watchdog: asyncio.Task[None] | None = None
+        sim_routes: list[BaseRoute] = []
         await runtime.start()
         try:
+            if runtime.sim is not None:  # a hardware console has no /sim routes at all
+                sim_routes = _include(app, sim.router)
             await _apply_persisted_config(console, config_type)
             if settings.viewer_enabled:
                 from app.scene3d import SceneView
@@ -258,6 +277,7 @@ def create_app(
         finally:
             app.state.console = None
             app.state.scene = None
+            _remove(app, sim_routes)
             with contextlib.suppress(Exception):  # an active mission cancelled: feeder to hold
                 await console.missions.close()
             if watchdog is not None:
@@ -288,7 +308,6 @@ def create_app(
     api.include_router(commands.router)
     api.include_router(lease.router)
     api.include_router(config_routes.build_router(config_type))
-    api.include_router(sim.router)
     api.include_router(ws_router)
     app.include_router(api)
     app.include_router(viewer.router)  # /api/v1/viewer/ticket and the /viewer proxy

@@ -48,6 +48,7 @@ async def _warm_up() -> None:
 
 
 async def _runtime_loop(loop_hz: float, duration_s: float, spin_s: float) -> dict[str, float]:
+    from app.runtime.api import sim_of
     from app.runtime.clock import RealTimeClock
     from app.runtime.factory import build_sim_runtime
     from controller.commands import Mode, SetMode
@@ -61,7 +62,7 @@ async def _runtime_loop(loop_hz: float, duration_s: float, spin_s: float) -> dic
     await rt.start()
     try:
         await rt.submit(SetMode(Mode.GAP, source="bench"), timeout_s=2.0)
-        await rt.start_trajectory("complex")
+        await sim_of(rt).start_trajectory("complex")
         await asyncio.sleep(duration_s)
         stats = rt.loop_stats()
     finally:

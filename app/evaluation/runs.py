@@ -65,6 +65,7 @@ async def run_tethered(
     ``usv_wave_height_m``: the feeder rides the default simulated USV, usv_follow on, in
     JONSWAP waves of that significant height (peak period 3 s; issue 14); None: the fixed
     feeder of the paper."""
+    from app.runtime.api import sim_of
     from app.runtime.clock import LockstepClock
     from app.runtime.factory import build_sim_runtime, default_scenario
 
@@ -125,7 +126,7 @@ async def run_tethered(
     answer = rt.post(SetMode(Mode(mode), source="evaluate"))
     if usv_wave_height_m is not None:
         rt.post(SetUsvFollow(True, source="evaluate"))
-    await rt.start_trajectory(trajectory)
+    await sim_of(rt).start_trajectory(trajectory)
     await rt.run_ticks(ticks_of(traj))
     await rt.stop()
     result = answer.result()

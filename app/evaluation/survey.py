@@ -3,7 +3,7 @@
 feeder, once with the feeder anchored (``fixed_feeder``) and once on the USV with
 ``usv_follow`` on. Each run is the real runtime (``build_sim_runtime``) on the lock-step
 clock; gap mode controls the feeder in both; the guidance law drives the ROV through the
-runtime's ``drive_rov`` every tick.
+runtime's ``sim.drive_rov`` every tick.
 
 ``fixed_feeder`` is the paper's feeder, anchored at the origin (the scenario has no
 ``[usv]``): the issue's "feeder anchored at the start point". ``usv_hold`` is the same USV as
@@ -77,6 +77,7 @@ def survey_scenario(case: SurveyCase) -> Any:
 
 async def run_survey(case: SurveyCase) -> dict[str, np.ndarray]:
     """One survey run: the series of every tick (see :func:`survey_metrics`)."""
+    from app.runtime.api import sim_of
     from app.runtime.clock import LockstepClock
     from app.runtime.factory import build_sim_runtime
 
@@ -86,6 +87,7 @@ async def run_survey(case: SurveyCase) -> dict[str, np.ndarray]:
     rt = build_sim_runtime(
         scenario=scenario, seed=case.seed, loop_hz=LOOP_HZ, clock=LockstepClock()
     )
+    sim = sim_of(rt)
     pattern, guidance = case.pattern, case.guidance
     rows: list[tuple[float, ...]] = []
     t0 = [0.0]
@@ -130,7 +132,7 @@ async def run_survey(case: SurveyCase) -> dict[str, np.ndarray]:
             n, e = veh.north_m, veh.east_m
         else:  # the simulated vehicle always reports its position
             raise RuntimeError(f"survey/{case.mode}: no ROV position at t = {snap.t_s:.2f} s")
-        await rt.drive_rov(guidance.setpoint(pattern, snap.t_s + 1.0 / LOOP_HZ - t0[0], n, e))
+        await sim.drive_rov(guidance.setpoint(pattern, snap.t_s + 1.0 / LOOP_HZ - t0[0], n, e))
         snap = await rt.run_ticks(1)
     await rt.stop()
     for answer in answers:

@@ -1,7 +1,9 @@
 """`MissionRunner`: executes a validated mission against a RuntimeAPI as one asyncio task.
 
 * Commands go through ``runtime.submit`` with ``source="mission"``; a refused command fails
-  the mission. Simulation steps use ``drive_rov`` / ``start_trajectory`` / ``set_current``.
+  the mission. Simulation steps use the runtime's simulation controls (``runtime.sim``:
+  ``drive_rov`` / ``start_trajectory`` / ``set_current``); a runtime without them (a hardware
+  rig) refuses a mission that has any.
 * Waiting follows the runtime's snapshots (``subscribe()``), and time is the snapshots' ``t_s``
   (simulation time in the sim): a mission runs the same in real time and in lock-step.
 * A failed condition, a timeout, a refused command or an error stops the mission with the
@@ -29,6 +31,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from app.missions.model import (
+    SIM_ONLY_ACTIONS,
     DriveRovStep,
     HoldStep,
     Mission,
@@ -39,7 +42,7 @@ from app.missions.model import (
     StartTrajectoryStep,
     WaitStep,
 )
-from app.runtime.api import RuntimeAPI, RuntimeSnapshot
+from app.runtime.api import RuntimeAPI, RuntimeSnapshot, sim_of
 from controller.commands import (
     CommandResult,
     Mode,
@@ -195,10 +198,12 @@ class MissionRunner:
         cur = self._current
         if cur is not None and cur.state in ACTIVE:
             raise MissionBusy(f"mission {cur.id} ({cur.mission.name}) is {cur.state.value}")
-        if mission.sim_only and self.runtime.plant_kind != "sim":
+        if mission.sim_only and self.runtime.sim is None:
             bad = [f"steps[{i}] ({s.action})" for i, s in enumerate(mission.steps)
-                   if s.action in ("drive_rov", "start_trajectory", "set_current")]  # fmt: skip
-            raise MissionRefused(f"{', '.join(bad)} need a simulated rig; this one is hardware")
+                   if s.action in SIM_ONLY_ACTIONS]  # fmt: skip
+            raise MissionRefused(
+                f"{', '.join(bad)} need a simulated rig; this one is {self.runtime.plant_kind}"
+            )
         run = _Run(id=f"m{next(self._ids)}", mission=mission)
         run.resume.set()
         self._runs[run.id] = run
@@ -406,15 +411,15 @@ class MissionRunner:
             await self._release(run, step, sub)
         elif isinstance(step, DriveRovStep):
             await self._unpaused(run)
-            await self.runtime.drive_rov(_rov_command(step))
+            await sim_of(self.runtime).drive_rov(_rov_command(step))
         elif isinstance(step, StartTrajectoryStep):
             await self._unpaused(run)
-            await self.runtime.start_trajectory(step.name)
+            await sim_of(self.runtime).start_trajectory(step.name)
             if step.wait:
                 await self._trajectory(run, step, sub)
         elif isinstance(step, SetCurrentStep):
             await self._unpaused(run)
-            await self.runtime.set_current(step.current_m_s)
+            await sim_of(self.runtime).set_current(step.current_m_s)
         else:  # pragma: no cover - the model is closed
             raise _StepError(f"unknown step {step!r}")
 

@@ -7,7 +7,7 @@ everything to ``runtime`` and in addition
   tick, not the conflated subscription; called in the loop's thread, where ``record`` only
   appends to the recorder's bounded queue),
 * records every command passing through ``submit`` (with the core's answer) and every
-  simulation control as events,
+  simulation control (its ``sim``, :class:`RecordedSim`) as events,
 * tells its ``command_listeners`` about every command whose ``source`` is not ``"mission"``
   (the mission runner pauses on a manual command),
 * closes the recorder after ``stop()`` (the run's end is stamped).
@@ -25,7 +25,7 @@ from collections.abc import Callable
 from typing import Any, Literal
 
 from app.recording.recorder import Recorder, recorder_for
-from app.runtime.api import RuntimeAPI, RuntimeSnapshot, Subscription
+from app.runtime.api import RuntimeAPI, RuntimeSnapshot, SimControlsAPI, Subscription
 from controller.commands import CommandResult, OperatorCommand
 from controller.signals import RovCommand
 
@@ -47,6 +47,12 @@ class RecordedRuntime:
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self.inner, name)
+
+    @property
+    def sim(self) -> RecordedSim | None:
+        """The wrapped runtime's simulation controls, each one recorded (None without)."""
+        inner: SimControlsAPI | None = self.inner.sim
+        return None if inner is None else RecordedSim(inner, self.recorder)
 
     async def start(self) -> None:
         await self.inner.start()
@@ -100,28 +106,38 @@ class RecordedRuntime:
         self.recorder.record_command(result)
         return result
 
-    def _sim_event(self, kind: str, payload: Any) -> None:
+
+class RecordedSim:
+    """The simulation's controls of a recorded runtime: each one passed on, then recorded as an
+    event (``source="sim"``; kinds ``drive_rov``, ``start_trajectory``, ``set_current``,
+    ``reset_sim``, ``inject_fault``)."""
+
+    def __init__(self, sim: SimControlsAPI, recorder: Recorder) -> None:
+        self.inner = sim
+        self.recorder = recorder
+
+    def _event(self, kind: str, payload: dict[str, object]) -> None:
         self.recorder.record_event(kind, payload, source="sim")
 
     async def drive_rov(self, command: RovCommand) -> None:
         await self.inner.drive_rov(command)
-        self._sim_event("drive_rov", {"command": command})
+        self._event("drive_rov", {"command": command})
 
     async def start_trajectory(self, name: str) -> None:
         await self.inner.start_trajectory(name)
-        self._sim_event("start_trajectory", {"name": name})
+        self._event("start_trajectory", {"name": name})
 
     async def set_current(self, current_m_s: tuple[float, float, float]) -> None:
         await self.inner.set_current(current_m_s)
-        self._sim_event("set_current", {"current_m_s": current_m_s})
+        self._event("set_current", {"current_m_s": current_m_s})
 
-    async def reset_sim(self) -> None:
-        await self.inner.reset_sim()
-        self._sim_event("reset_sim", {})
+    async def reset(self) -> None:
+        await self.inner.reset()
+        self._event("reset_sim", {})
 
     async def inject_fault(self, name: str, duration_s: float) -> None:
         await self.inner.inject_fault(name, duration_s)
-        self._sim_event("inject_fault", {"input": name, "duration_s": duration_s})
+        self._event("inject_fault", {"input": name, "duration_s": duration_s})
 
 
 def recording_runtime_factory(

@@ -22,7 +22,9 @@ if TYPE_CHECKING:  # pragma: no cover - typing only
 
 
 class NotSimulated(Exception):  # noqa: N818 - the name is the contract
-    """A simulation-only control was used on a hardware rig (the API answers 409)."""
+    """A simulation control this runtime cannot perform: no simulation controls at all
+    (:func:`sim_of`), a plant that cannot be rebuilt, a world that cannot silence its inputs
+    (the API answers 409)."""
 
 
 class SubscriptionClosed(Exception):  # noqa: N818
@@ -139,8 +141,39 @@ class Subscription(Protocol):
     def close(self) -> None: ...
 
 
+class SimControlsAPI(Protocol):
+    """The simulated world's controls: ``RuntimeAPI.sim``, present on a simulated plant only.
+    Each takes effect from the next tick; a value the plant cannot take raises ValueError."""
+
+    async def drive_rov(self, command: RovCommand) -> None:
+        """Latest-value ROV command (set-point or thrust); stops a running trajectory."""
+        ...
+
+    async def start_trajectory(self, name: str) -> None:
+        """Start one of the paper's trajectories (controller.trajectories)."""
+        ...
+
+    async def set_current(self, current_m_s: tuple[float, float, float]) -> None:
+        """Latest-value uniform water current, m/s in the plant frame."""
+        ...
+
+    async def reset(self) -> None:
+        """The simulated plant rebuilt from its scenario, the core fresh in hold."""
+        ...
+
+    async def inject_fault(self, name: str, duration_s: float) -> None:
+        """Input ``name`` (feeder, flex, vehicle) silent for ``duration_s``."""
+        ...
+
+
 class RuntimeAPI(Protocol):
     plant_kind: Literal["sim", "hardware"]
+
+    @property
+    def sim(self) -> SimControlsAPI | None:
+        """The simulation's controls; None on a hardware rig (a console then has no /sim
+        routes)."""
+        ...
 
     async def start(self) -> None: ...
 
@@ -166,17 +199,10 @@ class RuntimeAPI(Protocol):
         """Apply new gains/limits between two ticks (validated by the core)."""
         ...
 
-    # Simulation only: raise NotSimulated on a hardware rig.
-    async def drive_rov(self, command: RovCommand) -> None: ...
 
-    async def start_trajectory(self, name: str) -> None: ...
-
-    async def set_current(self, current_m_s: tuple[float, float, float]) -> None: ...
-
-    async def reset_sim(self) -> None:
-        """The simulated plant rebuilt from its scenario, the core fresh in hold."""
-        ...
-
-    async def inject_fault(self, name: str, duration_s: float) -> None:
-        """Input ``name`` (feeder, flex, vehicle) silent for ``duration_s``."""
-        ...
+def sim_of(runtime: RuntimeAPI) -> SimControlsAPI:
+    """``runtime.sim``, or NotSimulated for a runtime without simulation controls."""
+    sim = runtime.sim
+    if sim is None:
+        raise NotSimulated(f"this needs a simulated plant; this runtime is {runtime.plant_kind}")
+    return sim

@@ -11,7 +11,8 @@ a picklable *recipe* (``app.runtime.factory.SimRecipe`` / ``HardwareRecipe``: th
 drivers are built, and the numba kernels compiled, in the child) and runs it on its own thread.
 The two processes talk over one ``multiprocessing`` pipe:
 
-* parent -> child: ``(kind, id, *args)`` requests (start, submit, config, the sim controls, stop),
+* parent -> child: ``(kind, id, *args)`` requests (start, submit, config, the sim controls
+  (:class:`ProcessSim`), stop),
   read by a thread in the child and served on the child's event loop;
 * child -> parent: every snapshot (an observer in the loop thread appends it to a bounded queue;
   a sender thread pickles and writes it, so a parent that does not read never blocks the loop),
@@ -43,7 +44,7 @@ import threading
 import time
 from typing import TYPE_CHECKING, Any, Literal, Protocol
 
-from app.runtime.api import LoopStats, NotSimulated, RuntimeSnapshot
+from app.runtime.api import LoopStats, RuntimeSnapshot, SimControlsAPI, sim_of
 from app.runtime.publish import Observer, Publisher, Subscription
 from app.runtime.runtime import ANSWER_GRACE_S, Runtime, set_thread_rt_priority
 from controller.commands import CommandResult, OperatorCommand, SetTargets
@@ -180,22 +181,31 @@ async def _handle(runtime: Runtime, out: _Outbox, msg: tuple[Any, ...]) -> None:
             value = await runtime.update_config(args[0], args[1])
             if value.accepted:
                 out.reply("config", runtime.config())
-        elif kind == "drive_rov":
-            await runtime.drive_rov(args[0])
-        elif kind == "start_trajectory":
-            await runtime.start_trajectory(args[0])
-        elif kind == "set_current":
-            await runtime.set_current(args[0])
-        elif kind == "reset_sim":
-            await runtime.reset_sim()
-        elif kind == "inject_fault":
-            await runtime.inject_fault(args[0], args[1])
+        elif kind in SIM_REQUESTS:
+            await _sim_request(sim_of(runtime), kind, args)
         else:
             raise ValueError(f"unknown request {kind!r}")
     except Exception as exc:
         out.reply("reply", mid, False, exc)
         return
     out.reply("reply", mid, True, value)
+
+
+SIM_REQUESTS = ("drive_rov", "start_trajectory", "set_current", "reset_sim", "inject_fault")
+
+
+async def _sim_request(sim: SimControlsAPI, kind: str, args: tuple[Any, ...]) -> None:
+    """One of the simulation's controls, asked for over the pipe."""
+    if kind == "drive_rov":
+        await sim.drive_rov(args[0])
+    elif kind == "start_trajectory":
+        await sim.start_trajectory(args[0])
+    elif kind == "set_current":
+        await sim.set_current(args[0])
+    elif kind == "reset_sim":
+        await sim.reset()
+    else:
+        await sim.inject_fault(args[0], args[1])
 
 
 def _child_main(conn: Connection, recipe: RuntimeRecipe) -> None:
@@ -208,7 +218,7 @@ def _child_main(conn: Connection, recipe: RuntimeRecipe) -> None:
             "plant_kind": runtime.plant_kind,
             "loop_hz": runtime.loop_hz,
             "config": runtime.config(),
-            "sim": runtime.sim_controls is not None,
+            "sim": runtime.sim is not None,
         }
     except BaseException as exc:
         with contextlib.suppress(Exception):
@@ -289,7 +299,7 @@ class ProcessRuntime:
         self.plant_kind: Literal["sim", "hardware"] = meta["plant_kind"]
         self.loop_hz: float = meta["loop_hz"]
         self._config: ControllerConfig = meta["config"]
-        self._has_sim: bool = meta["sim"]
+        self.sim: ProcessSim | None = ProcessSim(self) if meta["sim"] else None
         self._pub = Publisher()
         self._observers = self._pub.observers  # as Runtime's (benchmarks remove from it)
         self._pending: dict[int, asyncio.Future[Any]] = {}
@@ -347,6 +357,7 @@ class ProcessRuntime:
             self._conn.send(message)
 
     async def _call(self, kind: str, *args: Any, timeout_s: float) -> Any:
+        """One request to the child and its answer (its exception re-raised here)."""
         if self._dead:
             raise RuntimeError("the runtime process is gone")
         future: asyncio.Future[Any] = asyncio.get_running_loop().create_future()
@@ -454,28 +465,28 @@ class ProcessRuntime:
         )
         return result
 
-    async def _sim(self, kind: str, value: Any) -> None:
-        if not self._has_sim:
-            if self.plant_kind != "sim":
-                raise NotSimulated(f"{kind} needs a simulated rig; this one is {self.plant_kind}")
-            raise NotSimulated(f"{kind}: this simulated runtime has no simulation controls")
-        await self._call(kind, value, timeout_s=IPC_MARGIN_S + 3.0)
+
+class ProcessSim:
+    """``ProcessRuntime.sim``: the child's simulation controls over the pipe (the same
+    :class:`~app.runtime.api.SimControlsAPI`; the child answers each request)."""
+
+    def __init__(self, runtime: ProcessRuntime) -> None:
+        self._runtime = runtime
+
+    async def _ask(self, kind: str, *args: Any, timeout_s: float = 3.0) -> None:
+        await self._runtime._call(kind, *args, timeout_s=IPC_MARGIN_S + timeout_s)
 
     async def drive_rov(self, command: RovCommand) -> None:
-        await self._sim("drive_rov", command)
+        await self._ask("drive_rov", command)
 
     async def start_trajectory(self, name: str) -> None:
-        await self._sim("start_trajectory", name)
+        await self._ask("start_trajectory", name)
 
     async def set_current(self, current_m_s: tuple[float, float, float]) -> None:
-        await self._sim("set_current", current_m_s)
+        await self._ask("set_current", current_m_s)
 
-    async def reset_sim(self) -> None:
-        if not self._has_sim:
-            await self._sim("reset_sim", None)  # raises NotSimulated
-        await self._call("reset_sim", timeout_s=IPC_MARGIN_S + 15.0)
+    async def reset(self) -> None:
+        await self._ask("reset_sim", timeout_s=15.0)
 
     async def inject_fault(self, name: str, duration_s: float) -> None:
-        if not self._has_sim:
-            await self._sim("inject_fault", None)  # raises NotSimulated
-        await self._call("inject_fault", name, duration_s, timeout_s=IPC_MARGIN_S + 3.0)
+        await self._ask("inject_fault", name, duration_s)

@@ -18,7 +18,8 @@ Where the loop runs (docs/runtime.md, "Isolation"):
 
 The same loop runs over the simulated plant and over hardware drivers: only the
 :class:`hardware.interfaces.Rig` protocol is used. Simulation-only controls are a separate
-object, :class:`app.runtime.sim.SimControls`, given to simulated runtimes only.
+object, :class:`app.runtime.sim.SimControls`, given to simulated runtimes only; the edges reach
+them through :attr:`Runtime.sim` (:class:`RuntimeSim`, None on a hardware rig).
 """
 
 from __future__ import annotations
@@ -48,7 +49,7 @@ from hardware.interfaces import Rig
 if TYPE_CHECKING:  # pragma: no cover - typing only
     from controller.config import ControllerConfig
 
-__all__ = ["ConfigurableController", "Observer", "Runtime", "Trajectory"]
+__all__ = ["ConfigurableController", "Observer", "Runtime", "RuntimeSim", "Trajectory"]
 
 log = logging.getLogger(__name__)
 
@@ -152,6 +153,7 @@ class Runtime:
         self.loop_hz = float(loop_hz)
         self.period_s = 1.0 / self.loop_hz
         self.sim_controls = sim
+        self._sim_api = RuntimeSim(self)
         self._plant_snapshots = plant_snapshots
         self.rt_priority = rt_priority
         self._timer = LoopTimer(self.loop_hz, stats_window)
@@ -493,10 +495,11 @@ class Runtime:
             lambda: None if future.done() else future.set_result(None)
         )
 
-    async def reset_sim(self, timeout_s: float = 10.0) -> None:
+    async def restart_plant(self, timeout_s: float = 10.0) -> None:
         """The simulated plant back to its start: rebuilt from its scenario (off the loop's
         thread), swapped in between two ticks with a fresh core in hold (the configuration it
-        runs is kept), the trajectory stopped, no current. The runtime's clock goes on."""
+        runs is kept), the trajectory stopped, no current. The runtime's clock goes on.
+        ``sim.reset()`` of the edges."""
         if self._sim_restart is None:
             raise NotSimulated(
                 f"reset needs a simulated rig that can be rebuilt; this one is {self.plant_kind}"
@@ -515,33 +518,11 @@ class Runtime:
                 raise
             await asyncio.wait_for(future, ANSWER_GRACE_S)
 
-    async def inject_fault(self, name: str, duration_s: float) -> None:
-        """Fault injection (sim only): input ``name`` silent for ``duration_s``."""
-        try:
-            self._require_sim("inject_fault").silence_input(name, duration_s)
-        except TypeError as exc:
-            raise NotSimulated(str(exc)) from None
-
-    # -- simulation controls (SimControls; applied by the tick, after the writes) ------------
-
-    def _require_sim(self, what: str) -> SimControls:
-        if self.sim_controls is None:
-            if self.plant_kind != "sim":
-                raise NotSimulated(f"{what} needs a simulated rig; this one is {self.plant_kind}")
-            raise NotSimulated(f"{what}: this simulated runtime has no simulation controls")
-        return self.sim_controls
-
-    async def drive_rov(self, command: RovCommand) -> None:
-        """Latest-value ROV command from the next tick on (stops a running trajectory)."""
-        self._require_sim("drive_rov").drive_rov(command)
-
-    async def start_trajectory(self, name: str) -> None:
-        """Start one of the paper's trajectories (controller.trajectories) at the next tick."""
-        self._require_sim("start_trajectory").start_trajectory(name)
-
-    async def set_current(self, current_m_s: tuple[float, float, float]) -> None:
-        """Latest-value uniform water current (m/s, plant frame) from the next tick on."""
-        self._require_sim("set_current").set_current(current_m_s)
+    @property
+    def sim(self) -> RuntimeSim | None:
+        """The simulation's controls (``SimControlsAPI``); None without simulation controls
+        (a hardware rig)."""
+        return self._sim_api if self.sim_controls is not None else None
 
     # -- the edges' view --------------------------------------------------------------------
 
@@ -615,3 +596,41 @@ class Runtime:
                 future.cancel()
                 raise
         return await asyncio.wait_for(future, ANSWER_GRACE_S)  # taken: the answer is coming
+
+
+class RuntimeSim:
+    """``Runtime.sim``: the :class:`~app.runtime.api.SimControlsAPI` of an in-process runtime.
+    The controls fill :class:`~app.runtime.sim.SimControls`' slots (the runtime's current
+    ones: a reset swaps them); the tick applies them after its writes."""
+
+    def __init__(self, runtime: Runtime) -> None:
+        self._runtime = runtime
+
+    def _controls(self) -> SimControls:
+        controls = self._runtime.sim_controls
+        if controls is None:  # pragma: no cover - Runtime.sim is None then
+            raise NotSimulated("this runtime has no simulation controls")
+        return controls
+
+    async def drive_rov(self, command: RovCommand) -> None:
+        """Latest-value ROV command from the next tick on (stops a running trajectory)."""
+        self._controls().drive_rov(command)
+
+    async def start_trajectory(self, name: str) -> None:
+        """Start one of the paper's trajectories (controller.trajectories) at the next tick."""
+        self._controls().start_trajectory(name)
+
+    async def set_current(self, current_m_s: tuple[float, float, float]) -> None:
+        """Latest-value uniform water current (m/s, plant frame) from the next tick on."""
+        self._controls().set_current(current_m_s)
+
+    async def reset(self, timeout_s: float = 10.0) -> None:
+        """The plant rebuilt from its scenario (:meth:`Runtime.restart_plant`)."""
+        await self._runtime.restart_plant(timeout_s)
+
+    async def inject_fault(self, name: str, duration_s: float) -> None:
+        """Fault injection: input ``name`` silent for ``duration_s``."""
+        try:
+            self._controls().silence_input(name, duration_s)
+        except TypeError as exc:
+            raise NotSimulated(str(exc)) from None

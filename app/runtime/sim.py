@@ -1,9 +1,9 @@
 """`SimControls`: the simulation-only controls of a runtime, composed in, not discovered.
 
 A runtime over the simulated plant gets one (``app.runtime.factory.build_sim_runtime`` builds
-it for the :class:`hardware.sim.rig.SimRig`); a hardware runtime gets none, and its
-``drive_rov``/``start_trajectory``/``set_current`` raise
-:class:`~app.runtime.api.NotSimulated`.
+it for the :class:`hardware.sim.rig.SimRig`) and offers it to the edges as ``runtime.sim``
+(:class:`~app.runtime.api.SimControlsAPI`); a hardware runtime gets none (``runtime.sim`` is
+None).
 
 It holds the latest-value slots the edges write (ROV command or trajectory start, water
 current; thread-safe, :class:`~app.runtime.mailbox.Latest`), applies them in the tick after
@@ -253,7 +253,7 @@ class _Vehicle(_ShiftedDriver):
 class ShiftedRig:
     """The simulated rig as the runtime holds it: ``ShiftedRig(rig, offset_s=0.0)``.
 
-    A plant rebuilt by a reset (:meth:`Runtime.reset_sim`) starts at its own t = 0 while the
+    A plant rebuilt by a reset (:meth:`Runtime.restart_plant`) starts at its own t = 0 while the
     runtime's clock goes on: ``offset_s`` is the runtime time of the plant's start; the physics
     is advanced to ``t - offset_s`` and the samples are stamped ``t_s + offset_s`` (offset 0,
     the first plant: the rig's own samples, unchanged). :meth:`silence` is the fault injection

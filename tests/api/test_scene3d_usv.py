@@ -36,7 +36,7 @@ def test_the_view_draws_the_usv_and_both_tracks() -> None:
         await rt.run_ticks(2)
         rt.post(SetMode(Mode.GAP, source="t"))
         rt.post(SetUsvFollow(True, source="t"))
-        await rt.drive_rov(RovSetpoint(0.4, 2.0, 0.0))
+        await rt.sim.drive_rov(RovSetpoint(0.4, 2.0, 0.0))
         first = await rt.run_ticks(1)
         last = await rt.run_ticks(40 * 25)
         await rt.stop()

@@ -92,7 +92,7 @@ def test_console_over_the_emulated_hardware_rig(emulated_rig: Path, tmp_path: Pa
         assert client.get("/api/v1/info", headers=VW).json()["trajectories"] == []
         wait_for(lambda: state(client, VW)["ages"]["vehicle_s"] is not None, 20)
         r = client.put("/api/v1/sim/current", json={"current_m_s": [0.1, 0, 0]}, headers=OP)
-        assert r.status_code == 409 and "simulated" in r.json()["detail"]
+        assert r.status_code == 404  # a hardware console has no /sim routes
         body = {
             "kind": "setpoint",
             "surge_speed_m_s": 0.2,
@@ -100,7 +100,7 @@ def test_console_over_the_emulated_hardware_rig(emulated_rig: Path, tmp_path: Pa
             "yaw_rad": 0.0,
             "sway_speed_m_s": 0.0,
         }
-        assert client.put("/api/v1/sim/rov", json=body, headers=OP).status_code == 409
+        assert client.put("/api/v1/sim/rov", json=body, headers=OP).status_code == 404
         assert client.post("/api/v1/stop", headers=VW).status_code == 200
         assert wait_for(lambda: state(client, VW)["mode"] == "hold")
         g = scene_geometry(app.state.console.runtime.latest())

@@ -93,17 +93,15 @@ def test_reset_restores_the_start_state(
 def test_reset_and_fault_are_refused_on_hardware(
     settings_factory: Callable[..., Settings], tmp_path: Any
 ) -> None:
-    """A hardware console (here: its rig file not written yet, whose core refuses every
-    command but STOP anyway, so this does not show the hold is skipped): 409, audited once."""
+    """A hardware console (here: its rig file not written yet) has no /sim routes at all
+    (issue 19): 404, and nothing reached a handler (no hold, nothing audited)."""
     settings = settings_factory(plant="hardware", rig_config=tmp_path / "missing-rig.toml")
     with TestClient(create_app(settings), base_url="http://127.0.0.1") as client:
         wait_for(lambda: state(client)["t_s"] > 0.2)
         r = client.post("/api/v1/sim/reset", headers=OP)
-        assert r.status_code == 409, r.text
+        assert r.status_code == 404, r.text
         r = client.put("/api/v1/sim/fault", json={"input": "flex", "duration_s": 1.0}, headers=OP)
-        assert r.status_code == 409, r.text
-        lines = [
-            json.loads(x) for x in (settings.data_dir / "audit.jsonl").read_text().splitlines()
-        ]
-        resets = [x for x in lines if x.get("action") == "sim.reset"]
-        assert len(resets) == 1 and resets[0]["accepted"] is False, resets  # refused, once
+        assert r.status_code == 404, r.text
+        audit = settings.data_dir / "audit.jsonl"
+        lines = [json.loads(x) for x in audit.read_text().splitlines()] if audit.exists() else []
+        assert [x for x in lines if str(x.get("action")).startswith("sim.")] == []

@@ -239,6 +239,7 @@ def test_one_mission_at_a_time() -> None:
 def test_simulation_steps_refused_on_hardware() -> None:
     class Hardware:
         plant_kind = "hardware"
+        sim = None
 
     async def main() -> None:
         runner = MissionRunner(Hardware())  # type: ignore[arg-type]

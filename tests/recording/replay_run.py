@@ -25,7 +25,7 @@ def record_run(data_dir: Path) -> tuple[int, dict[int, dict[str, Any]]]:
         runtime = build_sim_runtime(lockstep=True, loop_hz=LOOP_HZ, seed=3)
         recorded = RecordedRuntime(runtime, recorder_for(runtime, data_dir, label="replay-test"))
         await runtime.run_ticks(1)
-        await recorded.drive_rov(RovSetpoint(surge_speed_m_s=0.3, depth_m=1.0, yaw_rad=0.0))
+        await recorded.sim.drive_rov(RovSetpoint(surge_speed_m_s=0.3, depth_m=1.0, yaw_rad=0.0))
         await runtime.run_ticks(TICKS - 1)
         run_id = recorded.recorder.run_id
         await recorded.stop()  # commits and stamps the run's end

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from app.runtime.api import NotSimulated
+from app.runtime.api import NotSimulated, sim_of
 from app.runtime.clock import LockstepClock, RealTimeClock
 from app.runtime.factory import build_sim_runtime
 from app.runtime.mailbox import Latest, Mailbox
@@ -73,7 +73,7 @@ def test_observers_run_in_the_loop_thread_and_the_edges_cross_threads() -> None:
         assert second.seq > first.seq
         ok = await rt.update_config("config-v2", timeout_s=10.0)  # type: ignore[arg-type]
         assert ok.accepted and rt.config() == "config-v2"
-        await rt.drive_rov(RovSetpoint(0.2, 1.0, 0.0))
+        await rt.sim.drive_rov(RovSetpoint(0.2, 1.0, 0.0))
         deadline = time.monotonic() + 10.0
         while not rig.driven and time.monotonic() < deadline:
             await asyncio.sleep(0.005)
@@ -231,9 +231,9 @@ def test_sim_controls_are_composed_not_discovered() -> None:
         await no_view.stop()
         # a sim rig without controls given: none, and the sim-only calls say so
         bare = Runtime(FakeRig(), FakeController(), 25.0, LockstepClock())
-        assert bare.sim_controls is None
+        assert bare.sim_controls is None and bare.sim is None
         with pytest.raises(NotSimulated):
-            await bare.drive_rov(RovSetpoint(0.1, 1.0, 0.0))
+            await sim_of(bare).drive_rov(RovSetpoint(0.1, 1.0, 0.0))
         assert (await bare.run_ticks(1)).sim is None
         await bare.stop()
         with pytest.raises(ValueError, match="simulated rig"):

@@ -54,7 +54,7 @@ def test_the_loop_process_ticks_while_the_callers_event_loop_is_blocked() -> Non
         ticks_in_child = after.loop.ticks - first.loop.ticks
         ok = await rt.submit(SetMode(Mode.HOLD), timeout_s=5.0)
         assert ok.accepted, ok.reason
-        await rt.drive_rov(RovSetpoint(0.2, 1.0, 0.0))
+        await rt.sim.drive_rov(RovSetpoint(0.2, 1.0, 0.0))
         new = SetTargets(source="test")  # not a config: the child refuses it, says why
         bad = await rt.update_config(new, timeout_s=5.0)  # type: ignore[arg-type]
         assert not bad.accepted

@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from app.runtime.api import NotSimulated, SubscriptionClosed
+from app.runtime.api import NotSimulated, SubscriptionClosed, sim_of
 from app.runtime.clock import DeadlineSchedule, LockstepClock, RealTimeClock
 from app.runtime.runtime import Runtime
 from controller.commands import Mode, SetMode
@@ -266,7 +266,7 @@ def test_trajectory_drives_the_sim_rig_every_tick() -> None:
     async def main() -> None:
         rt, rig, _ctl = lockstep_runtime()
         await rt.run_ticks(2)  # t = 0, 0.04
-        await rt.start_trajectory("line")
+        await rt.sim.start_trajectory("line")
         await rt.run_ticks(3)  # starts at t = 0.08
         speeds = [c.surge_speed_m_s for _t, c in rig.driven]  # type: ignore[union-attr]
         assert [t for t, _c in rig.driven] == pytest.approx([0.08, 0.12, 0.16])
@@ -275,18 +275,18 @@ def test_trajectory_drives_the_sim_rig_every_tick() -> None:
         assert sim is not None and sim.trajectory == "line"
         assert sim.trajectory_t_s == pytest.approx(0.08)
         manual = RovSetpoint(0.2, 1.0, 0.0)
-        await rt.drive_rov(manual)  # overrides the trajectory
-        await rt.set_current((0.1, 0.0, 0.0))
+        await rt.sim.drive_rov(manual)  # overrides the trajectory
+        await rt.sim.set_current((0.1, 0.0, 0.0))
         await rt.run_ticks(2)
         assert [c for _t, c in rig.driven[3:]] == [manual]  # sent once; the rig holds it
         assert rig.currents == [(0.1, 0.0, 0.0)]
         assert rt.latest().sim.trajectory is None  # type: ignore[union-attr]
         with pytest.raises(ValueError, match="unknown trajectory"):
-            await rt.start_trajectory("nope")
+            await rt.sim.start_trajectory("nope")
         with pytest.raises(ValueError):
-            await rt.set_current((math.nan, 0.0, 0.0))
+            await rt.sim.set_current((math.nan, 0.0, 0.0))
         with pytest.raises(ValueError):
-            await rt.drive_rov(RovSetpoint(math.inf, 1.0, 0.0))
+            await rt.sim.drive_rov(RovSetpoint(math.inf, 1.0, 0.0))
         await rt.stop()
 
     asyncio.run(main())
@@ -298,12 +298,9 @@ def test_hardware_rig_refuses_sim_controls_and_lockstep() -> None:
         clock_time = ManualTime()
         clock = RealTimeClock(monotonic=clock_time.monotonic, sleep=clock_time.sleep)
         rt = Runtime(rig, FakeController(), 25.0, clock)
+        assert rt.sim is None
         with pytest.raises(NotSimulated):
-            await rt.drive_rov(RovSetpoint(0.1, 1.0, 0.0))
-        with pytest.raises(NotSimulated):
-            await rt.start_trajectory("linear")
-        with pytest.raises(NotSimulated):
-            await rt.set_current((0.0, 0.0, 0.0))
+            sim_of(rt)
         await rt.run_ticks(2)
         # hardware ticks on the clock's reading (the drivers' time base), not nominal time
         assert rig.advanced == pytest.approx([100.0, 100.04])

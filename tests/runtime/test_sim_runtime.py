@@ -30,7 +30,7 @@ def tank_runtime(seed: int = 0, mode: str = "gap") -> Runtime:
 async def start_in_mode(rt: Runtime, mode: Mode, trajectory: str) -> None:
     await rt.run_ticks(1)  # first samples
     answer = rt.post(SetMode(mode, source="test"))
-    await rt.start_trajectory(trajectory)
+    await rt.sim.start_trajectory(trajectory)
     await rt.run_ticks(1)
     assert answer.result().accepted, answer.result().reason
 
@@ -294,7 +294,7 @@ def test_the_rov_outrunning_the_feeder_is_not_hauled_against() -> None:
         modes.append(rt.post(SetTargets(max_line_speed_m_s=0.05, source="t")))
         await rt.run_ticks(50)
         assert all(a.result().accepted for a in modes)
-        await rt.drive_rov(RovSetpoint(0.6, 2.0, 0.0))
+        await rt.sim.drive_rov(RovSetpoint(0.6, 2.0, 0.0))
         await rt.run_ticks(int(8 * LOOP_HZ))  # the V stretches within 5 s, then 3 s dragged
         pulls, pwms = [], []
         for _ in range(int(5 * LOOP_HZ)):
@@ -309,7 +309,7 @@ def test_the_rov_outrunning_the_feeder_is_not_hauled_against() -> None:
         assert max(pulls) < 8.0, max(pulls)  # was 22.7 N hauling at PWM -1
         assert min(pwms) == 0.0 and max(pwms) == 0.0  # free-wheeling, no powered haul
         # the ROV stops: the line slows, gap control resumes and pays out nothing more
-        await rt.drive_rov(RovSetpoint(0.0, 2.0, 0.0))
+        await rt.sim.drive_rov(RovSetpoint(0.0, 2.0, 0.0))
         await rt.run_ticks(int(6 * LOOP_HZ))
         s = rt.latest()
         await rt.stop()
@@ -341,7 +341,7 @@ def test_usv_follow_in_the_simulated_plant() -> None:
         answers = [rt.post(SetMode(Mode.GAP, source="t")), rt.post(SetUsvFollow(True, "t"))]
         await rt.run_ticks(1)
         assert all(a.result().accepted for a in answers)
-        await rt.drive_rov(RovSetpoint(0.4, 2.0, 0.0))
+        await rt.sim.drive_rov(RovSetpoint(0.4, 2.0, 0.0))
         errors, states, offsets = [], [], []
         for _ in range(int(40 * LOOP_HZ)):
             s = await rt.run_ticks(1)
@@ -428,8 +428,8 @@ def test_the_gap_target_follows_the_water_past_a_hovering_rov() -> None:
         rt = build_sim_runtime(scenario=demo_scenario(), clock=LockstepClock(), loop_hz=LOOP_HZ)
         await rt.run_ticks(2)
         assert rt.post(SetMode(Mode.GAP, source="t")) is not None
-        await rt.drive_rov(RovSetpoint(0.0, 2.0, 0.0))
-        await rt.set_current((-0.3, 0.0, 0.0))  # flowing towards the feeder: against the ROV
+        await rt.sim.drive_rov(RovSetpoint(0.0, 2.0, 0.0))
+        await rt.sim.set_current((-0.3, 0.0, 0.0))  # flowing towards the feeder: against the ROV
         s = await rt.run_ticks(int(30 * LOOP_HZ))
         await rt.stop()
         assert s.vehicle is not None and s.vehicle.water_speed_m_s is not None

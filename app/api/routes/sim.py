@@ -1,12 +1,14 @@
 """Simulation-only controls: drive the simulated ROV (set-points, thrust, a paper trajectory),
-set the water current, reset the plant to its start, silence an input (fault injection). On a
-hardware rig they answer 409 (`NotSimulated`)."""
+set the water current, reset the plant to its start, silence an input (fault injection).
+
+Mounted only while the console's runtime has simulation controls (``runtime.sim``, see
+app/api/main.py): a hardware console has no /sim routes at all (404, none in its OpenAPI)."""
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Depends, HTTPException
 from pydantic import BaseModel, ConfigDict, Field
 
 from app.api.deps import ConsoleDep, OperatorDep
@@ -20,7 +22,7 @@ from app.api.schemas import (
     SimRovIn,
     ThrustIn,
 )
-from app.runtime.api import NotSimulated
+from app.runtime.api import SimControlsAPI
 from app.runtime.sim import MAX_SILENCE_S
 from controller.commands import Mode, SetMode
 from controller.signals import RovSetpoint, RovThrust
@@ -28,19 +30,32 @@ from controller.signals import RovSetpoint, RovThrust
 router = APIRouter(prefix="/sim", tags=["simulation"])
 
 RESPONSES: dict[int | str, dict[str, Any]] = {
-    409: {"model": ErrorOut, "description": "Not a simulated rig, or lease held elsewhere"},
+    409: {"model": ErrorOut, "description": "Lease held elsewhere, or refused by the plant"},
 }
+
+
+def get_sim(console: ConsoleDep) -> SimControlsAPI:
+    """The runtime's simulation controls (the router is mounted only when there are some)."""
+    sim = console.runtime.sim
+    if sim is None:  # pragma: no cover - not mounted then
+        raise HTTPException(404, "not a simulated rig")
+    return sim
+
+
+SimDep = Annotated[SimControlsAPI, Depends(get_sim)]
 
 
 @router.put(
     "/rov", response_model=SimAppliedOut, responses=RESPONSES, summary="Drive the simulated ROV"
 )
-async def put_rov(body: SimRovIn, console: ConsoleDep, who: OperatorDep) -> SimAppliedOut:
+async def put_rov(
+    body: SimRovIn, console: ConsoleDep, who: OperatorDep, sim: SimDep
+) -> SimAppliedOut:
     dump = body.model_dump(mode="json")
     try:
         console.lease.ensure(who)
         if isinstance(body, SetpointIn):
-            await console.runtime.drive_rov(
+            await sim.drive_rov(
                 RovSetpoint(
                     surge_speed_m_s=body.surge_speed_m_s,
                     depth_m=body.depth_m,
@@ -49,16 +64,16 @@ async def put_rov(body: SimRovIn, console: ConsoleDep, who: OperatorDep) -> SimA
                 )
             )
         elif isinstance(body, ThrustIn):
-            await console.runtime.drive_rov(
+            await sim.drive_rov(
                 RovThrust(surge=body.surge, yaw=body.yaw, sway=body.sway, depth_m=body.depth_m)
             )
         else:
-            await console.runtime.start_trajectory(body.name)
+            await sim.start_trajectory(body.name)
     except (ValueError, TypeError) as exc:
         await console.audit.arecord(who, "sim.rov", dump, False, 422, str(exc))
         loc = ("name",) if body.kind == "trajectory" else ()
         raise InvalidValue(loc, str(exc)) from None
-    except Exception as exc:  # NotSimulated, the lease: their own answers (409)
+    except Exception as exc:  # the lease: its own answer (409)
         await console.audit.arecord(who, "sim.rov", dump, False, 409, str(exc))
         raise
     await console.audit.arecord(who, "sim.rov", dump, True, 200)
@@ -71,11 +86,13 @@ async def put_rov(body: SimRovIn, console: ConsoleDep, who: OperatorDep) -> SimA
     responses=RESPONSES,
     summary="Set the uniform water current",
 )
-async def put_current(body: SimCurrentIn, console: ConsoleDep, who: OperatorDep) -> SimAppliedOut:
+async def put_current(
+    body: SimCurrentIn, console: ConsoleDep, who: OperatorDep, sim: SimDep
+) -> SimAppliedOut:
     dump = body.model_dump(mode="json")
     try:
         console.lease.ensure(who)
-        await console.runtime.set_current(body.current_m_s)
+        await sim.set_current(body.current_m_s)
     except ValueError as exc:
         await console.audit.arecord(who, "sim.current", dump, False, 422, str(exc))
         raise InvalidValue(("current_m_s",), str(exc)) from None
@@ -92,21 +109,18 @@ async def put_current(body: SimCurrentIn, console: ConsoleDep, who: OperatorDep)
     responses=RESPONSES,
     summary="Back to the start: the plant rebuilt from its scenario, the feeder in hold",
 )
-async def reset(console: ConsoleDep, who: OperatorDep) -> CommandOut:
+async def reset(console: ConsoleDep, who: OperatorDep, sim: SimDep) -> CommandOut:
     """The demo's "reset simulation", a true plant reset: the feeder to hold through the one
     command path (the lease, the audit), then the simulated plant rebuilt from its scenario
     (tether, V-system, ROV and feeder at their start: the start length, gap and ROV position),
     the core afresh in hold (the configuration it runs is kept), no trajectory, no current.
-    The runtime's clock goes on. Refused (409) on a hardware rig, before anything changes."""
-    if console.runtime.latest().plant_kind != "sim":
-        exc = NotSimulated("reset needs a simulated rig; this one is hardware")
-        await console.audit.arecord(who, "sim.reset", None, False, 409, str(exc))
-        raise exc
+    The runtime's clock goes on. Refused (409, after the hold) by a plant that cannot be
+    rebuilt."""
     result = await console.command(
         who, "sim.reset", {"mode": "hold"}, SetMode(mode=Mode.HOLD, source=who.name)
     )
     try:
-        await console.runtime.reset_sim()
+        await sim.reset()
     except Exception as exc:
         await console.audit.arecord(who, "sim.reset", None, False, 409, str(exc))
         raise
@@ -129,13 +143,15 @@ class SimFaultIn(BaseModel):
     responses=RESPONSES,
     summary="Fault injection: one input of the simulated plant falls silent for a while",
 )
-async def put_fault(body: SimFaultIn, console: ConsoleDep, who: OperatorDep) -> SimAppliedOut:
+async def put_fault(
+    body: SimFaultIn, console: ConsoleDep, who: OperatorDep, sim: SimDep
+) -> SimAppliedOut:
     """An input going stale, for drills and tests of the fail-safe: the core sees the link as
     dead (its input ages grow) and holds the feeder, as with a real one."""
     dump = body.model_dump(mode="json")
     try:
         console.lease.ensure(who)
-        await console.runtime.inject_fault(body.input, body.duration_s)
+        await sim.inject_fault(body.input, body.duration_s)
     except ValueError as exc:
         await console.audit.arecord(who, "sim.fault", dump, False, 422, str(exc))
         raise InvalidValue(("input",), str(exc)) from None

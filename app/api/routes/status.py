@@ -70,7 +70,7 @@ def info(console: ConsoleDep, who: PrincipalDep) -> ConsoleInfoOut:
         release_confirm_s=s.release_confirm_s,
         lease_timeout_s=s.lease_timeout_s,
         modes=[m.value for m in Mode if m is not Mode.RELEASE],
-        trajectories=sorted(TRAJECTORIES) if console.runtime.plant_kind == "sim" else [],
+        trajectories=sorted(TRAJECTORIES) if console.runtime.sim is not None else [],
         setup_required=console.setup_required,
     )
 
