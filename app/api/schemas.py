@@ -28,6 +28,7 @@ from app.wire import (
     bounded,
 )
 from controller.commands import ControllerStatus, Mode
+from controller.mode_table import Drive, GapTarget, Need, Outer
 
 
 class _In(BaseModel):
@@ -284,13 +285,31 @@ class ConfigOut(BaseModel):
     config: dict[str, Any]
 
 
+class ModeSpecOut(BaseModel):
+    """One row of the core's mode table (controller/mode_table.py's ``ModeSpec``)."""
+
+    model_config = ConfigDict(from_attributes=True)
+
+    mode: Mode
+    drive: Drive = Field(description="What the mode does with the motor.")
+    outer: Outer = Field(description="Its outer loop: what turns the error into a line speed.")
+    gap_target: GapTarget = Field(description="Where its target gap comes from.")
+    gap: Need = Field(description="How it depends on the flex reading (the gap).")
+    vehicle: Need = Field(description="How it depends on the vehicle's telemetry.")
+    length: Need = Field(description="How it depends on a proven deployed length.")
+    auto_release: bool = Field(description="A stretched V-system is released automatically.")
+    operator: bool = Field(description="Offered in the console's mode list.")
+    summary: str
+
+
 class ConsoleInfoOut(BaseModel):
     plant_kind: Literal["sim", "hardware"]
     viewer_url: str | None
     ws_rate_hz: float
     release_confirm_s: float
     lease_timeout_s: float
-    modes: list[str]
+    modes: list[str] = Field(description="The modes an operator may choose (the mode table's).")
+    mode_specs: list[ModeSpecOut] = Field(description="The core's mode table, every mode.")
     trajectories: list[str]
     setup_required: str | None = Field(
         default=None, description="As in /health: what is missing before any command works."

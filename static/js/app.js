@@ -21,7 +21,7 @@ import { SimDriver, trajectoryText } from "./sim.js";
 import { ConfigEditor } from "./config.js";
 import { ReplayUI } from "./replay.js";
 import { $, say, ui } from "./store.js";
-import { showAges, showFrameAge, showGap, showLength, showMode, showRov, Trend } from "./dive.js";
+import { setModeSpecs, showAges, showFrameAge, showGap, showLength, showMode, showRov, Trend } from "./dive.js";
 import { AlarmPanel } from "./alarms.js";
 import { Announcer } from "./announce.js";
 import { applyLimits, applyPermissions, makeCommand, showModeSelect, showTargets, showUsv, wireCommands } from "./commands.js";
@@ -104,6 +104,8 @@ async function loadInfo(view3d) {
     ui.config = cfg.config;
   } catch (err) { say("message", `could not load console info: ${err.message}`, false); return; }
   const info = ui.info;
+  setModeSpecs(info.mode_specs);
+  if (ui.state) showMode(ui.state); // the badge of the state shown, now with the table
   applyLimits(ui.config);
   $("sim-banner").hidden = info.plant_kind !== "sim" || !!ui.replay;
   $("sim-panel").hidden = info.plant_kind !== "sim";

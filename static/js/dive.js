@@ -6,7 +6,14 @@ import { $, fmt } from "./store.js";
 
 export const GAP_BAND_M = 0.15; // "in band": |gap - target| <= 0.15 m (the evaluation's band)
 const SCALE_MAX_M = 1.3; // the gap scale: 0 .. beyond the stretched threshold
-const AUTO_MODES = new Set(["gap", "length", "rov_speed", "gap_pd", "hybrid"]);
+// the modes whose drive is powered (the speed loop drives the motor), from the core's mode
+// table as /info serves it (mode_specs): their badge is "auto"
+let poweredModes = new Set();
+
+/** The served mode table (GET /info's mode_specs). */
+export function setModeSpecs(specs) {
+  poweredModes = new Set((specs || []).filter((s) => s.drive === "powered").map((s) => s.mode));
+}
 
 /** A short trend of the gap: m/s over about one second of states. */
 export class Trend {
@@ -61,7 +68,7 @@ export function showGap(s, trendMs, ids = {}) {
 export function modeClass(mode) {
   if (mode === "hold") return "mode-hold";
   if (mode === "release") return "mode-release";
-  if (AUTO_MODES.has(mode)) return "mode-auto";
+  if (poweredModes.has(mode)) return "mode-auto";
   return "mode-other";
 }
 

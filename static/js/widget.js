@@ -5,7 +5,7 @@
 
 import { api, initToken, sessionId, token, wsUrl } from "./api.js";
 import { Telemetry } from "./telemetry.js";
-import { showGap, showLength, showMode, Trend } from "./dive.js";
+import { setModeSpecs, showGap, showLength, showMode, Trend } from "./dive.js";
 import { classify } from "./alarms.js";
 import { $, say, ui } from "./store.js";
 
@@ -29,6 +29,7 @@ function main() {
     b.hidden = !top;
     if (top) { b.className = "alarm-banner critical"; b.textContent = `CRITICAL: ${top.why}`; }
   };
+  api("GET", "/info").then((info) => { setModeSpecs(info.mode_specs); if (ui.state) showMode(ui.state); }).catch(() => {});
   const t = new Telemetry(
     () => wsUrl("api/v1/ws/telemetry", { token: token(), session: sessionId(), ack: "1" }),
     {

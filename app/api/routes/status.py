@@ -14,12 +14,13 @@ from app.api.schemas import (
     AuditEntryOut,
     ConsoleInfoOut,
     HealthOut,
+    ModeSpecOut,
     StateOut,
     WhoAmIOut,
     alarm_key,
     state_dict,
 )
-from controller.commands import Mode
+from controller.mode_table import MODES
 from controller.trajectories import TRAJECTORIES
 
 router = APIRouter(tags=["status"])
@@ -69,7 +70,8 @@ def info(console: ConsoleDep, who: PrincipalDep) -> ConsoleInfoOut:
         ws_rate_hz=s.ws_rate_hz,
         release_confirm_s=s.release_confirm_s,
         lease_timeout_s=s.lease_timeout_s,
-        modes=[m.value for m in Mode if m is not Mode.RELEASE],
+        modes=[spec.mode.value for spec in MODES.values() if spec.operator],
+        mode_specs=[ModeSpecOut.model_validate(spec) for spec in MODES.values()],
         trajectories=sorted(TRAJECTORIES) if console.runtime.sim is not None else [],
         setup_required=console.setup_required,
     )
