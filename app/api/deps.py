@@ -12,7 +12,7 @@ import json
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated
 
 from fastapi import Depends, HTTPException, Request, WebSocket
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
@@ -52,13 +52,13 @@ class ConfigStore:
         self.version = 0
         self.lock = asyncio.Lock()
 
-    def load(self) -> tuple[int, dict[str, Any] | None]:
+    def load(self) -> tuple[int, dict[str, object] | None]:
         if not self.path.exists():
             return 0, None
         data = json.loads(self.path.read_text(encoding="utf-8"))
         return int(data["version"]), dict(data["config"])
 
-    def save(self, version: int, config: dict[str, Any]) -> None:
+    def save(self, version: int, config: dict[str, object]) -> None:
         """Write-then-rename: a crash leaves either the old or the new file, never half."""
         payload = json.dumps({"version": version, "config": config}, indent=2, allow_nan=False)
         atomic_write_text(self.path, payload + "\n")
@@ -145,7 +145,7 @@ class Console:
         self,
         who: Principal,
         action: str,
-        body: Any,
+        body: object,
         command: OperatorCommand,
         take_lease: bool = True,
     ) -> CommandResult:

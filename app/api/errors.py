@@ -10,7 +10,6 @@
 from __future__ import annotations
 
 import math
-from typing import Any
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
@@ -49,7 +48,7 @@ class TickTimeout(Exception):  # noqa: N818
     """No tick answered the command in time (503)."""
 
 
-def _json(status: int, detail: Any, **extra: Any) -> JSONResponse:
+def _json(status: int, detail: object, **extra: object) -> JSONResponse:
     return JSONResponse(status_code=status, content={"detail": detail, **extra})
 
 
@@ -101,7 +100,7 @@ def install(app: FastAPI) -> None:
     del _refused, _lease, _not_sim, _version, _invalid, _timeout, _overflow, _validation
 
 
-def _safe(value: Any) -> Any:
+def _safe(value: object) -> object:
     """Echo an invalid input back only when it is JSON-safe (NaN/inf become strings)."""
     if isinstance(value, float) and not math.isfinite(value):
         return str(value)

@@ -17,7 +17,7 @@ import logging
 from collections.abc import AsyncIterator, Callable, Sequence
 from contextlib import asynccontextmanager
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 from fastapi import APIRouter, FastAPI
 from fastapi.responses import FileResponse
@@ -40,6 +40,11 @@ from app.runtime.api import RuntimeAPI
 from controller.commands import Stop
 from controller.config import ControllerConfig
 
+if TYPE_CHECKING:  # pragma: no cover - typing only (loaded when the lifespan needs them)
+    from app.scene3d import SceneView
+    from controller.params import VSystemParams
+    from controller.vsystem import GapSpeedTable
+
 log = logging.getLogger(__name__)
 
 RuntimeFactory = Callable[[Settings], RuntimeAPI]
@@ -56,7 +61,7 @@ def packaged_static_dir() -> Path:
 STATIC_DIR = packaged_static_dir()
 LEASE_WATCH_PERIOD_S = 0.25
 PROJECT_URL = "https://github.com/tetherctl/tetherctl"  # BlueOS's link to the project's page
-BLUEOS_SERVICE: dict[str, Any] = {
+BLUEOS_SERVICE: dict[str, str | bool] = {
     "name": "tetherctl",
     "description": "Automatic tether payout with a buoy-ballast V-system: gap, length, release",
     "icon": "mdi-cable-data",
@@ -75,6 +80,7 @@ def default_runtime_factory(settings: Settings) -> RuntimeAPI:
     process of its own or in a thread (`settings.loop_isolation`)."""
     from app.runtime import factory
     from app.runtime.clock import RealTimeClock
+    from app.runtime.process import ProcessRuntime
 
     spin_s, rt_priority = settings.loop_spin_s, settings.loop_rt_priority
     process = settings.loop_isolation == "process"
@@ -96,19 +102,19 @@ def default_runtime_factory(settings: Settings) -> RuntimeAPI:
         )
     scenario = factory.demo_scenario(with_usv=settings.sim_usv)
     table = cached_gap_table(scenario.vsystem, settings.data_dir / "cache")
-    common: dict[str, Any] = {
-        "scenario": scenario,
-        "loop_hz": settings.loop_hz,
-        "seed": settings.sim_seed,
-        "gap_table": table,
-        "rt_priority": rt_priority,
-    }
-    if process:
-        return factory.spawn_sim_runtime(spin_s=spin_s, **common)
-    return factory.build_sim_runtime(clock=RealTimeClock(spin_s=spin_s), **common)
+    recipe = factory.SimRecipe(
+        scenario=scenario,
+        seed=settings.sim_seed,
+        loop_hz=settings.loop_hz,
+        spin_s=spin_s,
+        gap_table=table,
+        rt_priority=rt_priority,
+    )
+    # the same recipe in a process of its own (spawn_sim_runtime) or here, in a thread
+    return ProcessRuntime(recipe) if process else recipe()
 
 
-def cached_gap_table(vsystem: Any, cache_dir: Path) -> Any:
+def cached_gap_table(vsystem: VSystemParams, cache_dir: Path) -> GapSpeedTable:
     """The steady-state gap/speed table (Section 2.3, about 0.5 s to solve) cached as JSON,
     keyed by the V-system parameters and the model's source, so start-ups after the first are
     faster. A missing, stale or unreadable cache is simply recomputed."""
@@ -138,7 +144,7 @@ def cached_gap_table(vsystem: Any, cache_dir: Path) -> Any:
     return table
 
 
-async def _apply_persisted_config(console: Console, config_type: Any) -> None:
+async def _apply_persisted_config(console: Console, config_type: type[ControllerConfig]) -> None:
     store = console.config_store
     try:
         version, data = store.load()
@@ -187,7 +193,7 @@ def mission_runner(runtime: RuntimeAPI, settings: Settings) -> MissionRunner:
     command pauses it, when the runtime is recorded (:class:`RecordedRuntime`)."""
     recorder = recorder_of(runtime)
 
-    def sink(kind: str, payload: dict[str, Any], t_s: float | None) -> None:
+    def sink(kind: str, payload: dict[str, object], t_s: float | None) -> None:
         if recorder is not None:
             recorder.record_event(kind, payload, source="mission", t_s=t_s)
 
@@ -252,7 +258,7 @@ def create_app(
             config_store=ConfigStore(settings.data_dir / "controller-config.json"),
             missions=mission_runner(runtime, settings),
         )
-        scene: Any = None
+        scene: SceneView | None = None
         watchdog: asyncio.Task[None] | None = None
         sim_routes: list[BaseRoute] = []
         await runtime.start()
@@ -317,7 +323,7 @@ def create_app(
         app.include_router(router, prefix="/api/v1")  # before the static files
 
     @app.get("/register_service", include_in_schema=False)
-    def _register_service() -> dict[str, Any]:
+    def _register_service() -> dict[str, str | bool]:
         """BlueOS's extension metadata: BlueOS polls it to list the console in its menu."""
         return BLUEOS_SERVICE
 

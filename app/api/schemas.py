@@ -10,11 +10,12 @@ line-speed limit, a stale sensor) are the core's to refuse (409 with its reason)
 from __future__ import annotations
 
 import math
-from typing import Annotated, Any, Literal, TypedDict
+from typing import Annotated, Literal, SupportsFloat, TypedDict
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from app.jsonable import to_jsonable
+from app.runtime.api import RuntimeSnapshot
 from app.wire import (
     GapOverrideM,
     LineSpeedLimitM_S,
@@ -165,7 +166,7 @@ class SimOut(BaseModel):
     trajectory: str | None
     trajectory_t_s: float | None
     trajectory_duration_s: float | None
-    rov_command: dict[str, Any] | None
+    rov_command: dict[str, object] | None
     current_m_s: tuple[float | None, float | None, float | None]
 
 
@@ -262,7 +263,7 @@ class AuditEntryOut(BaseModel):
     name: str | None
     client: str | None
     action: str
-    body: Any
+    body: object
     accepted: bool
     status: int
     reason: str
@@ -277,12 +278,12 @@ class SimAppliedOut(BaseModel):
     """A simulation control taken for the next tick, echoed back."""
 
     accepted: bool
-    applied: dict[str, Any]
+    applied: dict[str, object]
 
 
 class ConfigOut(BaseModel):
     version: int
-    config: dict[str, Any]
+    config: dict[str, object]
 
 
 class ModeSpecOut(BaseModel):
@@ -319,14 +320,14 @@ class ConsoleInfoOut(BaseModel):
 # ---------------------------------------------------------------- snapshot -> JSON
 
 
-def finite_or_none(x: Any) -> float | None:
+def finite_or_none(x: SupportsFloat | None) -> float | None:
     if x is None:
         return None
     v = float(x)
     return v if math.isfinite(v) else None
 
 
-def plain(value: Any) -> Any:
+def plain(value: object) -> object:
     """JSON-safe values for the API: non-finite floats become None, dataclasses are tagged by
     their class under ``kind`` (app.jsonable, the one conversion)."""
     return to_jsonable(value, tag="kind")
@@ -336,10 +337,10 @@ def alarm_key(code: str, since_t_s: float | None) -> str:
     return f"{code}@{since_t_s!r}"
 
 
-def feeder_state(snap: Any) -> str:
+def feeder_state(snap: RuntimeSnapshot) -> str:
     """powered / braked / free-wheel from the board's feedback and the mode (passive_taut:
     driver disabled); unknown before the first feedback."""
-    fb = getattr(snap, "feeder", None)
+    fb = snap.feeder
     if fb is None:
         return "unknown"
     if fb.brake_engaged:
@@ -349,7 +350,7 @@ def feeder_state(snap: Any) -> str:
     return "powered"
 
 
-def _plan(snap: Any) -> dict[str, float | None] | None:
+def _plan(snap: RuntimeSnapshot) -> dict[str, float | None] | None:
     """The plan view's positions (none without a USV: the fixed feeder is the origin)."""
     usv, veh = snap.usv, snap.vehicle
     if usv is None:
@@ -362,7 +363,7 @@ def _plan(snap: Any) -> dict[str, float | None] | None:
     }
 
 
-def state_dict(snap: Any, acked: dict[str, str] | None = None) -> dict[str, Any]:
+def state_dict(snap: RuntimeSnapshot, acked: dict[str, str] | None = None) -> dict[str, object]:
     """The `StateOut` fields of one runtime snapshot as plain JSON-safe values; ``acked`` maps
     acknowledged alarms (`alarm_key`) to who acknowledged them."""
     acked = acked or {}
@@ -406,7 +407,7 @@ def state_dict(snap: Any, acked: dict[str, str] | None = None) -> dict[str, Any]
                 "severity": plain(a.severity),
                 "message": str(a.message),
                 "since_t_s": finite_or_none(a.since_t_s),
-                "acknowledged_by": acked.get(alarm_key(plain(a.code), finite_or_none(a.since_t_s))),
+                "acknowledged_by": acked.get(alarm_key(str(a.code), finite_or_none(a.since_t_s))),
             }
             for a in s.alarms
         ],
@@ -459,7 +460,9 @@ def active_targets(status: ControllerStatus) -> ActiveTargets:
     }
 
 
-def find_non_finite(value: Any, path: tuple[str | int, ...] = ()) -> tuple[str | int, ...] | None:
+def find_non_finite(
+    value: object, path: tuple[str | int, ...] = ()
+) -> tuple[str | int, ...] | None:
     """Location of the first NaN/inf number in a parsed JSON body (None if all finite)."""
     if isinstance(value, float) and not math.isfinite(value):
         return path

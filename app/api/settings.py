@@ -201,7 +201,7 @@ class Settings(BaseSettings):
 
     def with_tokens(self) -> Settings:
         """A copy with both tokens set (random ones where unset)."""
-        updates: dict[str, Any] = {}
+        updates: dict[str, object] = {}
         if self.operator_token is None:
             updates["operator_token"] = SecretStr(secrets.token_urlsafe(32))
         if self.viewer_token is None:
@@ -221,7 +221,8 @@ class Settings(BaseSettings):
 
 
 def load_settings(toml_file: Path | None = None, **overrides: Any) -> Settings:
-    """Settings from a TOML file (optional), the environment and explicit overrides."""
+    """Settings from a TOML file (optional), the environment and explicit overrides (any
+    field's value, validated by the model: hence Any)."""
 
     class _FromFile(Settings):
         model_config = SettingsConfigDict(toml_file=toml_file)

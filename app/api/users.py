@@ -21,7 +21,7 @@ import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TypedDict
 
 from app.api.auth import Credential, Role
 
@@ -171,5 +171,13 @@ class UserStore:
             self._save(users)
 
 
-def listing(store: UserStore) -> list[dict[str, Any]]:
+class UserListed(TypedDict):
+    """A named user as ``tetherctl users list`` shows it (never the secret)."""
+
+    name: str
+    role: str
+    created: float  # Unix time
+
+
+def listing(store: UserStore) -> list[UserListed]:
     return [{"name": u.name, "role": u.role.value, "created": u.created} for u in store.users()]

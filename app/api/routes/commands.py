@@ -3,8 +3,6 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 from fastapi import APIRouter
 
 from app.api.deps import ConsoleDep, OperatorDep, PrincipalDep
@@ -13,7 +11,7 @@ from controller.commands import CommandResult, Release, SetMode, SetTargets, Set
 
 router = APIRouter(tags=["commands"])
 
-REFUSALS: dict[int | str, dict[str, Any]] = {
+REFUSALS: dict[int | str, dict[str, object]] = {
     401: {"model": ErrorOut, "description": "No or invalid token"},
     403: {"model": ErrorOut, "description": "The viewer role cannot command"},
     409: {"model": ErrorOut, "description": "Refused by the core (its reason) or lease held"},

@@ -18,56 +18,73 @@ The persisted file is read back at start with the same rules (:func:`validate_co
 # no `from __future__ import annotations`: the body models are local classes FastAPI must see
 import dataclasses
 import typing
-from typing import Annotated, Any
+from collections.abc import Callable, Mapping
+from typing import TYPE_CHECKING, Annotated, Any, TypedDict, TypeVar
 
 from fastapi import APIRouter
 from fastapi.exceptions import RequestValidationError
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, create_model
 
-from app.api.deps import ConsoleDep, OperatorDep, PrincipalDep
+from app.api.auth import Principal
+from app.api.deps import Console, ConsoleDep, OperatorDep, PrincipalDep
 from app.api.errors import CommandRefused, InvalidValue, TickTimeout
 from app.api.schemas import ConfigOut, ErrorOut
-from controller.config import declared_bounds, set_by_rig
+from controller.config import ControllerConfig, declared_bounds, set_by_rig
+
+if TYPE_CHECKING:  # pragma: no cover - typing only
+    from _typeshed import DataclassInstance
+
+C = TypeVar("C", bound="DataclassInstance")
+JSONObject = dict[str, object]  # a decoded JSON object
 
 RIG_FACT = "set by the rig; edit the rig file (or the simulated scenario)"
 _STRICT = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
 
 
-class ConfigRefused(ValueError):  # noqa: N818 - a refusal, like errors.CommandRefused
-    """A configuration document broke a rule; ``errors`` are pydantic-style dicts (``loc``
-    relative to the document, ``msg``, ``type``); ``str()`` is one line."""
+class ConfigError(TypedDict):
+    """One broken rule, pydantic-style: ``loc`` relative to the document."""
 
-    def __init__(self, errors: list[dict[str, Any]]) -> None:
+    loc: tuple[str | int, ...]
+    msg: str
+    type: str
+
+
+class ConfigRefused(ValueError):  # noqa: N818 - a refusal, like errors.CommandRefused
+    """A configuration document broke a rule; ``errors`` name each (:class:`ConfigError`);
+    ``str()`` is one line."""
+
+    def __init__(self, errors: list[ConfigError]) -> None:
         self.errors = errors
         super().__init__(
             "; ".join(f"{'.'.join(map(str, e['loc'])) or 'config'}: {e['msg']}" for e in errors)
         )
 
 
-def config_dict(adapter: TypeAdapter[Any], config: Any) -> dict[str, Any]:
+def config_dict(adapter: TypeAdapter[C], config: C) -> JSONObject:
+    """The configuration as its JSON document."""
     out = adapter.dump_python(config, mode="json")
     return out if isinstance(out, dict) else {"value": out}
 
 
-def _split(hint: Any) -> tuple[Any, tuple[Any, ...]]:
-    if typing.get_origin(hint) is Annotated:
-        base, *meta = typing.get_args(hint)
-        return base, tuple(meta)
-    return hint, ()
+def _section(hint: object) -> "type[DataclassInstance] | None":
+    """The dataclass a field's annotation names (``Annotated`` unwrapped), if it is one."""
+    base = typing.get_args(hint)[0] if typing.get_origin(hint) is Annotated else hint
+    return base if isinstance(base, type) and dataclasses.is_dataclass(base) else None
 
 
-def document_model(cls: type[Any], *, rig_section: bool = False) -> type[BaseModel]:
+def document_model(cls: "type[DataclassInstance]", *, rig_section: bool = False) -> type[BaseModel]:
     """A strict pydantic model of the dataclass ``cls`` with every field required; each field
     keeps the dataclass's own annotation, so its declared bounds are pydantic's."""
     hints = typing.get_type_hints(cls, include_extras=True)
     rig = set_by_rig(cls)
     bounds = declared_bounds(cls)
+    # (type expression, FieldInfo) pairs; Any: mypy checks a **dict against every keyword
     fields: dict[str, Any] = {}
     for f in dataclasses.fields(cls):
-        base, _ = _split(hints[f.name])
+        section = _section(hints[f.name])
         is_rig = rig_section or f.name in rig
-        if dataclasses.is_dataclass(base):
-            sub = document_model(typing.cast(type[Any], base), rig_section=is_rig)
+        if section is not None:
+            sub = document_model(section, rig_section=is_rig)
             fields[f.name] = (sub, Field(description=RIG_FACT if is_rig else None))
             continue
         why = bounds[f.name].why if f.name in bounds else ""
@@ -79,25 +96,31 @@ def document_model(cls: type[Any], *, rig_section: bool = False) -> type[BaseMod
     return model
 
 
-def _build(cls: type[Any], values: dict[str, Any]) -> Any:
+def _build(cls: type[C], values: Mapping[str, object]) -> C:
     """The dataclass tree of a validated document (the dataclasses check their own rules)."""
     hints = typing.get_type_hints(cls, include_extras=True)
-    kwargs: dict[str, Any] = {}
+    kwargs: JSONObject = {}
     for f in dataclasses.fields(cls):
-        base, _ = _split(hints[f.name])
+        section = _section(hints[f.name])
         v = values[f.name]
-        is_section = dataclasses.is_dataclass(base)
-        kwargs[f.name] = _build(typing.cast(type[Any], base), v) if is_section else v
+        if section is not None:
+            assert isinstance(v, Mapping)  # a validated document: a section is an object
+            kwargs[f.name] = _build(section, v)
+        else:
+            kwargs[f.name] = v
     return cls(**kwargs)
 
 
-def _rig_changes(cls: type[Any], new: Any, old: Any, prefix: tuple[str, ...] = ()) -> list[Any]:
-    out: list[dict[str, Any]] = []
+def _rig_changes(
+    cls: "type[DataclassInstance]", new: object, old: object, prefix: tuple[str, ...] = ()
+) -> list[ConfigError]:
+    """The facts of the rig that ``new`` changes from ``old`` (each a :class:`ConfigError`)."""
+    out: list[ConfigError] = []
     rig = set_by_rig(cls)
     for f in dataclasses.fields(cls):
         a, b = getattr(new, f.name), getattr(old, f.name)
         loc = (*prefix, f.name)
-        if dataclasses.is_dataclass(b):
+        if dataclasses.is_dataclass(b) and not isinstance(b, type):  # a section
             if f.name in rig:
                 for g in dataclasses.fields(b):
                     x, y = getattr(a, g.name), getattr(b, g.name)
@@ -112,14 +135,14 @@ def _rig_changes(cls: type[Any], new: Any, old: Any, prefix: tuple[str, ...] = (
     return out
 
 
-class ConfigRules:
+class ConfigRules(typing.Generic[C]):
     """Every rule a configuration document must pass, for one configuration class."""
 
-    def __init__(self, config_type: type[Any]) -> None:
+    def __init__(self, config_type: type[C]) -> None:
         self.config_type = config_type
         self.model = document_model(config_type)
 
-    def parse(self, data: Any, rig: Any = None) -> Any:
+    def parse(self, data: object, rig: C | None = None) -> C:
         """The configuration of a complete JSON document; ``rig`` (the running configuration)
         supplies the facts of the rig. Raises :class:`ConfigRefused`."""
         try:
@@ -140,11 +163,11 @@ class ConfigRules:
             raise ConfigRefused([{"loc": (), "msg": str(exc), "type": "value_error"}]) from None
 
 
-def merge_patch(target: Any, patch: Any) -> Any:
+def merge_patch(target: object, patch: object) -> object:
     """RFC 7396 JSON merge patch: objects merge member by member, null removes, else replace."""
     if not isinstance(patch, dict):
         return patch
-    out = dict(target) if isinstance(target, dict) else {}
+    out: JSONObject = dict(target) if isinstance(target, dict) else {}
     for key, value in patch.items():
         if value is None:
             out.pop(key, None)
@@ -157,10 +180,10 @@ def _as_request_error(exc: ConfigRefused) -> RequestValidationError:
     return RequestValidationError([{**e, "loc": ("body", "config", *e["loc"])} for e in exc.errors])
 
 
-def build_router(config_type: Any) -> APIRouter:
+def build_router(config_type: type[ControllerConfig]) -> APIRouter:
     """Routes typed by the core's configuration class (its fields become the schema)."""
     router = APIRouter(tags=["config"])
-    adapter: TypeAdapter[Any] = TypeAdapter(config_type)
+    adapter: TypeAdapter[ControllerConfig] = TypeAdapter(config_type)
     rules = ConfigRules(config_type)
     version_field = (int, Field(ge=0, le=2**62, description="The version this edit starts from."))
     body_model: type[BaseModel] = create_model(
@@ -178,7 +201,7 @@ def build_router(config_type: Any) -> APIRouter:
             Field(description="RFC 7396 merge patch of the fields to change."),
         ),
     )
-    answers: dict[int | str, dict[str, Any]] = {
+    answers: dict[int | str, dict[str, object]] = {
         409: {"model": ErrorOut, "description": "Version conflict or lease held"},
         422: {"description": "Invalid configuration (field named)"},
     }
@@ -192,9 +215,14 @@ def build_router(config_type: Any) -> APIRouter:
         )
 
     async def apply(
-        console: Any, who: Any, version: int, audit_body: dict[str, Any], document: Any
+        console: Console,
+        who: Principal,
+        version: int,
+        audit_body: JSONObject,
+        document: JSONObject | Callable[[JSONObject], object],
     ) -> ConfigOut:
-        """Lease, version, the rules, the core, then persist; every refusal audited."""
+        """Lease, version, the rules, the core, then persist; every refusal audited.
+        ``document``: complete, or a patch (a function of the configuration in force)."""
         store = console.config_store
         async with store.lock:
             try:
@@ -204,10 +232,10 @@ def build_router(config_type: Any) -> APIRouter:
                 await console.audit.arecord(who, "config", audit_body, False, 409, str(exc))
                 raise
             running = console.runtime.config()
-            if callable(document):  # a patch: merged onto the configuration now in force
-                document = document(config_dict(adapter, running))
+            # a patch: merged onto the configuration now in force
+            doc = document(config_dict(adapter, running)) if callable(document) else document
             try:
-                config = rules.parse(document, running)
+                config = rules.parse(doc, running)
             except ConfigRefused as exc:
                 await console.audit.arecord(who, "config", audit_body, False, 422, str(exc))
                 raise _as_request_error(exc) from None
@@ -258,7 +286,7 @@ def build_router(config_type: Any) -> APIRouter:
         who: OperatorDep,
     ) -> ConfigOut:
         version: int = body.version  # type: ignore[attr-defined]
-        patch: dict[str, Any] = body.config  # type: ignore[attr-defined]
+        patch: JSONObject = body.config  # type: ignore[attr-defined]
         audit_body = {"version": version, "patch": patch}
         return await apply(
             console, who, version, audit_body, lambda current: merge_patch(current, patch)
@@ -267,7 +295,7 @@ def build_router(config_type: Any) -> APIRouter:
     return router
 
 
-def validate_config(config_type: Any, data: Any, rig: Any = None) -> Any:
+def validate_config(config_type: type[C], data: object, rig: C | None = None) -> C:
     """A persisted configuration back into the core's type, by the rules of PUT
     (:class:`ConfigRefused`, a ValueError with a one-line message, when it breaks one)."""
     return ConfigRules(config_type).parse(data, rig)

@@ -17,7 +17,6 @@ command.
 from __future__ import annotations
 
 import dataclasses
-from typing import Any
 
 from fastapi import APIRouter, Body, HTTPException
 from fastapi.responses import JSONResponse
@@ -44,7 +43,7 @@ class MissionOut(BaseModel):
     ended_t_s: float | None
     started_wall_s: float
     ended_wall_s: float | None
-    log: list[dict[str, Any]]
+    log: list[dict[str, object]]
 
 
 def _out(status: MissionStatus) -> MissionOut:
@@ -84,7 +83,7 @@ def get_schema(console: ConsoleDep, who: PrincipalDep) -> JSONSchemaResponse:
 async def post_mission(
     console: ConsoleDep,
     who: OperatorDep,
-    body: dict[str, Any] = Body(..., description="a mission document (see /missions/schema)"),  # noqa: B008
+    body: dict[str, object] = Body(..., description="a mission document (see /missions/schema)"),  # noqa: B008
 ) -> MissionOut | JSONResponse:
     try:
         mission = parse_mission(body)

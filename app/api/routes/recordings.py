@@ -8,7 +8,7 @@ deleting a finished run does not command the feeder). The database is
 from __future__ import annotations
 
 import dataclasses
-from typing import Annotated, Any, Literal
+from typing import Annotated, Literal
 
 from fastapi import APIRouter, HTTPException, Query
 from fastapi.responses import Response, StreamingResponse
@@ -30,7 +30,7 @@ class RunOut(BaseModel):
     loop_hz: float | None
     label: str
     version: str
-    config: dict[str, Any]
+    config: dict[str, object]
     ticks: int
     dropped: int
     first_t_s: float | None
@@ -49,7 +49,7 @@ class RunEventOut(BaseModel):
     wall_time_s: float
     kind: str
     source: str
-    payload: dict[str, Any]
+    payload: dict[str, object]
 
 
 class RecorderHealthOut(BaseModel):

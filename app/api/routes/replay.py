@@ -8,7 +8,6 @@ import contextlib
 import json
 import sqlite3
 import time
-from typing import Any
 
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 
@@ -68,7 +67,7 @@ async def replay(websocket: WebSocket, run_id: int) -> None:
             text = msg.get("text")
             await inbox.put(text if isinstance(text, str) else "\x00binary")
 
-    def meta(clock_s: float) -> dict[str, Any]:
+    def meta(clock_s: float) -> dict[str, object]:
         return {
             "replay": True,
             "run_id": run.id,
@@ -81,7 +80,7 @@ async def replay(websocket: WebSocket, run_id: int) -> None:
             "clock_s": clock_s,
         }
 
-    async def send(kind: str, clock_s: float, **extra: Any) -> int:
+    async def send(kind: str, clock_s: float, **extra: object) -> int:
         i = cursor.index()
         row = await asyncio.to_thread(fetch_row, store, run_id, seqs[i])
         if row is None:  # deleted meanwhile

@@ -6,7 +6,7 @@ app/api/main.py): a hardware console has no /sim routes at all (404, none in its
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal
+from typing import Annotated, Literal
 
 from fastapi import APIRouter, Depends, HTTPException
 from pydantic import BaseModel, ConfigDict, Field
@@ -29,7 +29,7 @@ from controller.signals import RovSetpoint, RovThrust
 
 router = APIRouter(prefix="/sim", tags=["simulation"])
 
-RESPONSES: dict[int | str, dict[str, Any]] = {
+RESPONSES: dict[int | str, dict[str, object]] = {
     409: {"model": ErrorOut, "description": "Lease held elsewhere, or refused by the plant"},
 }
 
