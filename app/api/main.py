@@ -1,10 +1,11 @@
 """`create_app(settings)`: the FastAPI console and the lifespan that owns the runtime.
 
-The lifespan builds and starts the runtime (simulated plant or hardware rig), re-applies the
-persisted controller configuration, starts the viser 3D view (loopback, internal port, proxied
-under /viewer by `app.api.viewer`) and the lease
-watchdog; on exit it stops the view and the runtime, which leaves the feeder in hold. Run it
-with ONE uvicorn worker: the process owns the hardware.
+The lifespan builds and starts the runtime (simulated plant or hardware rig) and the console's
+mission runner, mounts the /sim routes for a simulated plant, re-applies the persisted
+controller configuration, starts the viser 3D view (loopback, internal port, proxied under
+/viewer by `app.api.viewer`) and the lease watchdog; on exit it cancels an active mission and
+stops the view and the runtime, which leaves the feeder in hold. Run it with ONE uvicorn
+worker: the process owns the hardware.
 """
 
 from __future__ import annotations
@@ -223,7 +224,8 @@ def create_app(
     runtime_factory: RuntimeFactory | None = None,
     extra_routers: Sequence[APIRouter] = (),
 ) -> FastAPI:
-    """The console app; `runtime_factory(settings)` builds the runtime in the lifespan;
+    """The console app; `runtime_factory(settings)` builds the runtime in the lifespan, which
+    also mounts the /sim routes while that runtime has simulation controls (`runtime.sim`);
     `extra_routers` are mounted under /api/v1 (they may use `app.api.deps`)."""
     settings = (settings or Settings()).with_tokens()
     factory = runtime_factory or default_runtime_factory
