@@ -1,10 +1,11 @@
 """`create_app(settings)`: the FastAPI console and the lifespan that owns the runtime.
 
-The lifespan builds and starts the runtime (simulated plant or hardware rig), re-applies the
-persisted controller configuration, starts the viser 3D view (loopback, internal port, proxied
-under /viewer by `app.api.viewer`) and the lease
-watchdog; on exit it stops the view and the runtime, which leaves the feeder in hold. Run it
-with ONE uvicorn worker: the process owns the hardware.
+The lifespan builds and starts the runtime (simulated plant or hardware rig) and the console's
+mission runner, mounts the /sim routes for a simulated plant, re-applies the persisted
+controller configuration, starts the viser 3D view (loopback, internal port, proxied under
+/viewer by `app.api.viewer`) and the lease watchdog; on exit it cancels an active mission and
+stops the view and the runtime, which leaves the feeder in hold. Run it with ONE uvicorn
+worker: the process owns the hardware.
 """
 
 from __future__ import annotations
@@ -17,30 +18,33 @@ import logging
 from collections.abc import AsyncIterator, Callable, Sequence
 from contextlib import asynccontextmanager
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 from fastapi import APIRouter, FastAPI
 from fastapi.responses import FileResponse
 from fastapi.staticfiles import StaticFiles
+from starlette.routing import BaseRoute
 
 from app.api import errors, viewer
 from app.api.auth import AuditLog, ControlLease, Principal, Role, TokenAuthority
-from app.api.deps import ConfigStore, Console
+from app.api.deps import Callers, ConfigStore, Console
 from app.api.edge import EdgeGuard, EdgePolicy
-from app.api.routes import commands, lease, sim, status
+from app.api.routes import commands, lease, missions, recordings, replay, sim, status
 from app.api.routes import config as config_routes
 from app.api.settings import Settings
 from app.api.users import USERS_FILE, UserStore
 from app.api.ws import router as ws_router
-from app.missions import routes as missions_routes
-from app.recording import replay
-from app.recording import routes as recording_routes
+from app.missions.runner import MissionRunner
 from app.recording.recorder import recorder_for
-from app.recording.wiring import RecordedRuntime
+from app.recording.wiring import RecordedRuntime, recorder_of
 from app.runtime.api import RuntimeAPI
 from controller.commands import Stop
 from controller.config import ControllerConfig
-from controller.trajectories import TRAJECTORIES
+
+if TYPE_CHECKING:  # pragma: no cover - typing only (loaded when the lifespan needs them)
+    from app.scene3d import SceneView
+    from controller.params import VSystemParams
+    from controller.vsystem import GapSpeedTable
 
 log = logging.getLogger(__name__)
 
@@ -58,7 +62,7 @@ def packaged_static_dir() -> Path:
 STATIC_DIR = packaged_static_dir()
 LEASE_WATCH_PERIOD_S = 0.25
 PROJECT_URL = "https://github.com/tetherctl/tetherctl"  # BlueOS's link to the project's page
-BLUEOS_SERVICE: dict[str, Any] = {
+BLUEOS_SERVICE: dict[str, str | bool] = {
     "name": "tetherctl",
     "description": "Automatic tether payout with a buoy-ballast V-system: gap, length, release",
     "icon": "mdi-cable-data",
@@ -77,6 +81,7 @@ def default_runtime_factory(settings: Settings) -> RuntimeAPI:
     process of its own or in a thread (`settings.loop_isolation`)."""
     from app.runtime import factory
     from app.runtime.clock import RealTimeClock
+    from app.runtime.process import ProcessRuntime
 
     spin_s, rt_priority = settings.loop_spin_s, settings.loop_rt_priority
     process = settings.loop_isolation == "process"
@@ -102,19 +107,19 @@ def default_runtime_factory(settings: Settings) -> RuntimeAPI:
         )
     scenario = factory.demo_scenario(with_usv=settings.sim_usv)
     table = cached_gap_table(scenario.vsystem, settings.data_dir / "cache")
-    common: dict[str, Any] = {
-        "scenario": scenario,
-        "loop_hz": settings.loop_hz,
-        "seed": settings.sim_seed,
-        "gap_table": table,
-        "rt_priority": rt_priority,
-    }
-    if process:
-        return factory.spawn_sim_runtime(spin_s=spin_s, **common)
-    return factory.build_sim_runtime(clock=RealTimeClock(spin_s=spin_s), **common)
+    recipe = factory.SimRecipe(
+        scenario=scenario,
+        seed=settings.sim_seed,
+        loop_hz=settings.loop_hz,
+        spin_s=spin_s,
+        gap_table=table,
+        rt_priority=rt_priority,
+    )
+    # the same recipe in a process of its own (spawn_sim_runtime) or here, in a thread
+    return ProcessRuntime(recipe) if process else recipe()
 
 
-def cached_gap_table(vsystem: Any, cache_dir: Path) -> Any:
+def cached_gap_table(vsystem: VSystemParams, cache_dir: Path) -> GapSpeedTable:
     """The steady-state gap/speed table (Section 2.3, about 0.5 s to solve) cached as JSON,
     keyed by the V-system parameters and the model's source, so start-ups after the first are
     faster. A missing, stale or unreadable cache is simply recomputed."""
@@ -144,7 +149,7 @@ def cached_gap_table(vsystem: Any, cache_dir: Path) -> Any:
     return table
 
 
-async def _apply_persisted_config(console: Console, config_type: Any) -> None:
+async def _apply_persisted_config(console: Console, config_type: type[ControllerConfig]) -> None:
     store = console.config_store
     try:
         version, data = store.load()
@@ -188,12 +193,43 @@ def _recorded(runtime: RuntimeAPI, settings: Settings) -> RuntimeAPI:
     return RecordedRuntime(runtime, recorder_for(runtime, settings.data_dir))
 
 
+def mission_runner(runtime: RuntimeAPI, settings: Settings) -> MissionRunner:
+    """The console's one mission runner: its events go into the recording, and a manual
+    command pauses it, when the runtime is recorded (:class:`RecordedRuntime`)."""
+    recorder = recorder_of(runtime)
+
+    def sink(kind: str, payload: dict[str, object], t_s: float | None) -> None:
+        if recorder is not None:
+            recorder.record_event(kind, payload, source="mission", t_s=t_s)
+
+    runner = MissionRunner(runtime, on_event=sink, command_timeout_s=settings.command_timeout_s)
+    if isinstance(runtime, RecordedRuntime):
+        runtime.command_listeners.append(runner.notify_manual_command)
+    return runner
+
+
+def _include(app: FastAPI, router: APIRouter) -> list[BaseRoute]:
+    """Mount ``router`` under /api/v1 for one lifespan; returns what :func:`_remove` takes
+    away again (the OpenAPI document follows: FastAPI rebuilds it when the routes change)."""
+    before = len(app.router.routes)
+    app.include_router(router, prefix="/api/v1")
+    return app.router.routes[before:]
+
+
+def _remove(app: FastAPI, routes: list[BaseRoute]) -> None:
+    """The routes of :func:`_include` gone (404), and from the OpenAPI document."""
+    if routes:
+        app.router.routes[:] = [r for r in app.router.routes if all(r is not x for x in routes)]
+        app.openapi_schema = None
+
+
 def create_app(
     settings: Settings | None = None,
     runtime_factory: RuntimeFactory | None = None,
     extra_routers: Sequence[APIRouter] = (),
 ) -> FastAPI:
-    """The console app; `runtime_factory(settings)` builds the runtime in the lifespan;
+    """The console app; `runtime_factory(settings)` builds the runtime in the lifespan, which
+    also mounts the /sim routes while that runtime has simulation controls (`runtime.sim`);
     `extra_routers` are mounted under /api/v1 (they may use `app.api.deps`)."""
     settings = (settings or Settings()).with_tokens()
     factory = runtime_factory or default_runtime_factory
@@ -222,17 +258,19 @@ def create_app(
             setup_required=built.setup_required if isinstance(built, UnconfiguredRuntime) else None,
             settings=settings,
             runtime=runtime,
-            tokens=tokens,
+            callers=Callers(tokens),
             lease=ControlLease(settings.lease_timeout_s),
             audit=AuditLog(settings.data_dir / "audit.jsonl"),
             config_store=ConfigStore(settings.data_dir / "controller-config.json"),
-            trajectories=sorted(TRAJECTORIES) if runtime.plant_kind == "sim" else [],
-            viewer_url=settings.resolved_viewer_url() if settings.viewer_enabled else None,
+            missions=mission_runner(runtime, settings),
         )
-        scene: Any = None
+        scene: SceneView | None = None
         watchdog: asyncio.Task[None] | None = None
+        sim_routes: list[BaseRoute] = []
         await runtime.start()
         try:
+            if runtime.sim is not None:  # a hardware console has no /sim routes at all
+                sim_routes = _include(app, sim.router)
             await _apply_persisted_config(console, config_type)
             if settings.viewer_enabled:
                 from app.scene3d import SceneView
@@ -251,10 +289,9 @@ def create_app(
         finally:
             app.state.console = None
             app.state.scene = None
-            runner = getattr(app.state, "mission_runner", None)
-            if runner is not None:  # cancel an active mission cleanly (feeder to hold)
-                with contextlib.suppress(Exception):
-                    await runner.close()
+            _remove(app, sim_routes)
+            with contextlib.suppress(Exception):  # an active mission cancelled: feeder to hold
+                await console.missions.close()
             if watchdog is not None:
                 watchdog.cancel()
                 with contextlib.suppress(asyncio.CancelledError):
@@ -274,7 +311,8 @@ def create_app(
         lifespan=lifespan,
     )
     app.state.settings = settings
-    app.state.console = None
+    app.state.console = None  # the lifespan's Console while it runs (app.api.deps.console_of)
+    app.state.scene = None  # the 3D view while it runs (app.api.viewer)
     app.add_middleware(EdgeGuard, policy=lambda: policy)  # outermost: before any body is read
     errors.install(app)
     api = APIRouter(prefix="/api/v1")
@@ -282,17 +320,16 @@ def create_app(
     api.include_router(commands.router)
     api.include_router(lease.router)
     api.include_router(config_routes.build_router(config_type))
-    api.include_router(sim.router)
     api.include_router(ws_router)
     app.include_router(api)
     app.include_router(viewer.router)  # /api/v1/viewer/ticket and the /viewer proxy
     app.state.viewer_door = viewer.ViewerDoor()
 
-    for router in (recording_routes.router, replay.router, missions_routes.router, *extra_routers):
+    for router in (recordings.router, replay.router, missions.router, *extra_routers):
         app.include_router(router, prefix="/api/v1")  # before the static files
 
     @app.get("/register_service", include_in_schema=False)
-    def _register_service() -> dict[str, Any]:
+    def _register_service() -> dict[str, str | bool]:
         """BlueOS's extension metadata: BlueOS polls it to list the console in its menu."""
         return BLUEOS_SERVICE
 

@@ -1,65 +1,35 @@
 """Wire schemas of the console API (pydantic, at the edge only) and the snapshot -> JSON mapping.
 
 Bodies forbid unknown fields and non-finite numbers; every number is bounded. The static bounds
-(422) are the ones declared on the controller's configuration (controller/config.py: the
-longest tether, the fastest feeder, the widest V-system), never a second copy of a number;
-limits that depend on the state or the configuration in force (maximum deployed length, the
-configured line-speed limit, a stale sensor) are the core's to refuse (409 with its reason).
-The bounded field types below are shared with the mission steps (app/missions/model.py).
+(422) are the bounded field types of app/wire.py, shared with the mission steps: the ones
+declared on the controller's configuration, never a second copy of a number; limits that
+depend on the state or the configuration in force (maximum deployed length, the configured
+line-speed limit, a stale sensor) are the core's to refuse (409 with its reason).
 """
 
 from __future__ import annotations
 
 import math
-from typing import Annotated, Any, Literal
+from typing import Annotated, Literal, SupportsFloat, TypedDict
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from app.jsonable import to_jsonable
-from controller.commands import Mode
-from controller.config import GapTargets, Limits, ReleaseConfig, bound_of
-
-
-def _declared_max(cls: type[Any], name: str) -> float:
-    hi = bound_of(cls, name).hi
-    if hi is None:  # pragma: no cover - every configuration field is bounded (tests/unit)
-        raise TypeError(f"{cls.__name__}.{name} declares no upper bound")
-    return float(hi)
-
-
-MAX_LINE_SPEED_M_S = _declared_max(Limits, "max_line_speed_m_s")  # the fastest feeder
-MAX_GAP_M = _declared_max(GapTargets, "max_target_gap_m")  # buoys at most 2 ell apart
-MAX_LENGTH_M = _declared_max(Limits, "max_length_m")  # the longest tether
-MAX_RELEASE_LENGTH_M = _declared_max(ReleaseConfig, "length_m")
-MAX_RELEASE_SPEED_M_S = _declared_max(ReleaseConfig, "max_speed_m_s")
-# the simulated ROV and water (sim only): sanity limits of the plant, shared with the missions
-MAX_SIM_SPEED_M_S = 1.0
-MAX_SIM_DEPTH_M = 50.0
-MAX_SIM_CURRENT_M_S = 2.0
-
-
-def _f(lo: float, hi: float, desc: str, *, gt: bool = False) -> Any:
-    if gt:
-        return Field(gt=lo, le=hi, allow_inf_nan=False, description=desc)
-    return Field(ge=lo, le=hi, allow_inf_nan=False, description=desc)
-
-
-TargetLengthM = Annotated[float, _f(0.0, MAX_LENGTH_M, "Deployed length target, m.")]
-GapOverrideM = Annotated[
-    float, _f(0.0, MAX_GAP_M, "Fixed gap target instead of the model's, m.", gt=True)
-]
-LineSpeedLimitM_S = Annotated[
-    float, _f(0.0, MAX_LINE_SPEED_M_S, "Operator line-speed limit, m/s.", gt=True)
-]
-ReleaseLengthM = Annotated[float, _f(0.0, MAX_RELEASE_LENGTH_M, "Cable to pay out, m.", gt=True)]
-ReleaseSpeedM_S = Annotated[
-    float,
-    _f(0.0, MAX_RELEASE_SPEED_M_S, "Payout speed, m/s (at most release.max_speed_m_s).", gt=True),
-]
-SimSpeedM_S = Annotated[float, _f(-MAX_SIM_SPEED_M_S, MAX_SIM_SPEED_M_S, "Speed set-point, m/s.")]
-SimDepthM = Annotated[float, _f(0.0, MAX_SIM_DEPTH_M, "Depth set-point (positive down), m.")]
-Thrust = Annotated[float, _f(-1.0, 1.0, "Thrust, fraction of full.")]
-SimCurrentM_S = Annotated[float, _f(-MAX_SIM_CURRENT_M_S, MAX_SIM_CURRENT_M_S, "Current, m/s.")]
+from app.runtime.api import RuntimeSnapshot
+from app.wire import (
+    GapOverrideM,
+    LineSpeedLimitM_S,
+    ReleaseLengthM,
+    ReleaseSpeedM_S,
+    SimCurrentM_S,
+    SimDepthM,
+    SimSpeedM_S,
+    TargetLengthM,
+    Thrust,
+    bounded,
+)
+from controller.commands import ControllerStatus, Mode
+from controller.mode_table import Drive, GapTarget, Need, Outer
 
 
 class _In(BaseModel):
@@ -118,7 +88,7 @@ class SetpointIn(_In):
     kind: Literal["setpoint"]
     surge_speed_m_s: SimSpeedM_S = Field(description="Forward speed set-point, m/s.")
     depth_m: SimDepthM
-    yaw_rad: float = _f(-2 * math.pi, 2 * math.pi, "Heading set-point, rad.")
+    yaw_rad: Annotated[float, bounded(-2 * math.pi, 2 * math.pi, "Heading set-point, rad.")]
     sway_speed_m_s: SimSpeedM_S = Field(description="Lateral speed set-point, m/s.")
 
 
@@ -196,7 +166,7 @@ class SimOut(BaseModel):
     trajectory: str | None
     trajectory_t_s: float | None
     trajectory_duration_s: float | None
-    rov_command: dict[str, Any] | None
+    rov_command: dict[str, object] | None
     current_m_s: tuple[float | None, float | None, float | None]
 
 
@@ -293,7 +263,7 @@ class AuditEntryOut(BaseModel):
     name: str | None
     client: str | None
     action: str
-    body: Any
+    body: object
     accepted: bool
     status: int
     reason: str
@@ -308,12 +278,29 @@ class SimAppliedOut(BaseModel):
     """A simulation control taken for the next tick, echoed back."""
 
     accepted: bool
-    applied: dict[str, Any]
+    applied: dict[str, object]
 
 
 class ConfigOut(BaseModel):
     version: int
-    config: dict[str, Any]
+    config: dict[str, object]
+
+
+class ModeSpecOut(BaseModel):
+    """One row of the core's mode table (controller/mode_table.py's ``ModeSpec``)."""
+
+    model_config = ConfigDict(from_attributes=True)
+
+    mode: Mode
+    drive: Drive = Field(description="What the mode does with the motor.")
+    outer: Outer = Field(description="Its outer loop: what turns the error into a line speed.")
+    gap_target: GapTarget = Field(description="Where its target gap comes from.")
+    gap: Need = Field(description="How it depends on the flex reading (the gap).")
+    vehicle: Need = Field(description="How it depends on the vehicle's telemetry.")
+    length: Need = Field(description="How it depends on a proven deployed length.")
+    auto_release: bool = Field(description="A stretched V-system is released automatically.")
+    operator: bool = Field(description="Offered in the console's mode list.")
+    summary: str
 
 
 class ConsoleInfoOut(BaseModel):
@@ -322,7 +309,8 @@ class ConsoleInfoOut(BaseModel):
     ws_rate_hz: float
     release_confirm_s: float
     lease_timeout_s: float
-    modes: list[str]
+    modes: list[str] = Field(description="The modes an operator may choose (the mode table's).")
+    mode_specs: list[ModeSpecOut] = Field(description="The core's mode table, every mode.")
     trajectories: list[str]
     setup_required: str | None = Field(
         default=None, description="As in /health: what is missing before any command works."
@@ -332,14 +320,14 @@ class ConsoleInfoOut(BaseModel):
 # ---------------------------------------------------------------- snapshot -> JSON
 
 
-def finite_or_none(x: Any) -> float | None:
+def finite_or_none(x: SupportsFloat | None) -> float | None:
     if x is None:
         return None
     v = float(x)
     return v if math.isfinite(v) else None
 
 
-def plain(value: Any) -> Any:
+def plain(value: object) -> object:
     """JSON-safe values for the API: non-finite floats become None, dataclasses are tagged by
     their class under ``kind`` (app.jsonable, the one conversion)."""
     return to_jsonable(value, tag="kind")
@@ -349,10 +337,10 @@ def alarm_key(code: str, since_t_s: float | None) -> str:
     return f"{code}@{since_t_s!r}"
 
 
-def feeder_state(snap: Any) -> str:
+def feeder_state(snap: RuntimeSnapshot) -> str:
     """powered / braked / free-wheel from the board's feedback and the mode (passive_taut:
     driver disabled); unknown before the first feedback."""
-    fb = getattr(snap, "feeder", None)
+    fb = snap.feeder
     if fb is None:
         return "unknown"
     if fb.brake_engaged:
@@ -362,7 +350,7 @@ def feeder_state(snap: Any) -> str:
     return "powered"
 
 
-def _plan(snap: Any) -> dict[str, float | None] | None:
+def _plan(snap: RuntimeSnapshot) -> dict[str, float | None] | None:
     """The plan view's positions (none without a USV: the fixed feeder is the origin)."""
     usv, veh = snap.usv, snap.vehicle
     if usv is None:
@@ -375,7 +363,7 @@ def _plan(snap: Any) -> dict[str, float | None] | None:
     }
 
 
-def state_dict(snap: Any, acked: dict[str, str] | None = None) -> dict[str, Any]:
+def state_dict(snap: RuntimeSnapshot, acked: dict[str, str] | None = None) -> dict[str, object]:
     """The `StateOut` fields of one runtime snapshot as plain JSON-safe values; ``acked`` maps
     acknowledged alarms (`alarm_key`) to who acknowledged them."""
     acked = acked or {}
@@ -419,7 +407,7 @@ def state_dict(snap: Any, acked: dict[str, str] | None = None) -> dict[str, Any]
                 "severity": plain(a.severity),
                 "message": str(a.message),
                 "since_t_s": finite_or_none(a.since_t_s),
-                "acknowledged_by": acked.get(alarm_key(plain(a.code), finite_or_none(a.since_t_s))),
+                "acknowledged_by": acked.get(alarm_key(str(a.code), finite_or_none(a.since_t_s))),
             }
             for a in s.alarms
         ],
@@ -456,7 +444,25 @@ def state_dict(snap: Any, acked: dict[str, str] | None = None) -> dict[str, Any]
     }
 
 
-def find_non_finite(value: Any, path: tuple[str | int, ...] = ()) -> tuple[str | int, ...] | None:
+class ActiveTargets(TypedDict):
+    """The operator's targets the core holds (``ControllerStatus``), as the consoles show them."""
+
+    gap_override_m: float | None
+    max_line_speed_m_s: float | None
+
+
+def active_targets(status: ControllerStatus) -> ActiveTargets:
+    """The active operator targets of one status: the fixed gap target, the line-speed limit
+    (None: not set)."""
+    return {
+        "gap_override_m": finite_or_none(status.gap_override_m),
+        "max_line_speed_m_s": finite_or_none(status.max_line_speed_m_s),
+    }
+
+
+def find_non_finite(
+    value: object, path: tuple[str | int, ...] = ()
+) -> tuple[str | int, ...] | None:
     """Location of the first NaN/inf number in a parsed JSON body (None if all finite)."""
     if isinstance(value, float) and not math.isfinite(value):
         return path

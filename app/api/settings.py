@@ -200,7 +200,7 @@ class Settings(BaseSettings):
 
     def with_tokens(self) -> Settings:
         """A copy with both tokens set (random ones where unset)."""
-        updates: dict[str, Any] = {}
+        updates: dict[str, object] = {}
         if self.operator_token is None:
             updates["operator_token"] = SecretStr(secrets.token_urlsafe(32))
         if self.viewer_token is None:
@@ -225,8 +225,9 @@ class SettingsError(ValueError):
 
 
 def load_settings(toml_file: Path | None = None, **overrides: Any) -> Settings:
-    """Settings from a TOML file (optional), the environment and explicit overrides; raises
-    :class:`SettingsError` (FileNotFoundError when the file is missing)."""
+    """Settings from a TOML file (optional), the environment and explicit overrides (any
+    field's value, validated by the model: hence Any); raises :class:`SettingsError`
+    (FileNotFoundError when the file is missing)."""
     doc: dict[str, Any] = {}
     if toml_file is not None:
         if not toml_file.is_file():
