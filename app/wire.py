@@ -45,6 +45,9 @@ def bounded(lo: float, hi: float, desc: str, *, gt: bool = False) -> FieldInfo:
 
 
 TargetLengthM = Annotated[float, bounded(0.0, MAX_LENGTH_M, "Deployed length target, m.")]
+ReferenceLengthM = Annotated[
+    float, bounded(0.0, MAX_LENGTH_M, "The deployed length read at a mark on the tether, m.")
+]
 GapOverrideM = Annotated[
     float, bounded(0.0, MAX_GAP_M, "Fixed gap target instead of the model's, m.", gt=True)
 ]

@@ -13,7 +13,7 @@ ROOT = Path(__file__).resolve().parents[1]
 # what a file's source says it uses -> the markers that cover it
 USES = {
     r"^(from|import) playwright": {"browser"},
-    r"^(from|import) hardware\.emulators": {"emulator", "mavproxy", "hil"},
+    r"^(from|import) hardware\.emulators": {"emulator", "mavproxy", "hil", "browser"},
     r"\"mavproxy\.py\"": {"mavproxy"},
     r"^(from|import) hardware\.firmware\.hil": {"hil"},
     r"\"pip\", \"wheel\"": {"wheel"},

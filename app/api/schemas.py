@@ -19,6 +19,7 @@ from app.runtime.api import RuntimeSnapshot
 from app.wire import (
     GapOverrideM,
     LineSpeedLimitM_S,
+    ReferenceLengthM,
     ReleaseLengthM,
     ReleaseSpeedM_S,
     SimCurrentM_S,
@@ -75,6 +76,20 @@ class TargetsIn(_In):
 class ReleaseIn(_In):
     length_m: ReleaseLengthM
     speed_m_s: ReleaseSpeedM_S
+
+
+class LengthReferenceIn(_In):
+    """Prove the deployed length (issue 20): confirm the one shown, or give the one read at a
+    mark on the tether."""
+
+    length_m: ReferenceLengthM | None = None
+    confirm: bool = Field(False, description="Confirm the deployed length the console shows.")
+
+    @model_validator(mode="after")
+    def _one(self) -> LengthReferenceIn:
+        if (self.length_m is None) == (not self.confirm):
+            raise ValueError("body: give either length_m or confirm: true")
+        return self
 
 
 class UsvFollowIn(_In):
@@ -198,6 +213,15 @@ class StateOut(BaseModel):
     flex_counts: int | None = Field(description="Raw flex sensor ADC counts.")
     flex_signal: float | None
     release_remaining_m: float | None
+    length_certain: bool = Field(
+        True,
+        description="The deployed length is proven (False after a board or host restart or an "
+        "encoder jump: confirm it or re-reference it, POST /api/v1/length/reference).",
+    )
+    rearm_required: bool = Field(
+        False,
+        description="A hardware fault is latched: the feeder holds until a mode is selected.",
+    )
     feeder_state: Literal["powered", "braked", "free-wheel", "unknown"] = Field(
         "unknown", description="What the feeder does now: driven, braked, or unpowered."
     )
@@ -392,6 +416,8 @@ def state_dict(snap: RuntimeSnapshot, acked: dict[str, str] | None = None) -> di
         "flex_counts": None if s.flex_counts is None else int(s.flex_counts),
         "flex_signal": finite_or_none(s.flex_signal),
         "release_remaining_m": finite_or_none(s.release_remaining_m),
+        "length_certain": bool(s.length_certain),
+        "rearm_required": bool(s.rearm_required),
         "feeder_state": feeder_state(snap),
         "usv_state": str(s.usv_state),
         "usv_offset_m": finite_or_none(s.usv_offset_m),

@@ -6,7 +6,8 @@ import { $, fmt, say, ui } from "./store.js";
 
 // every control that commands the live system; STOP stays enabled for everyone
 export const COMMAND_CONTROLS = "#controls-panel button, #controls-panel input, #controls-panel select, "
-  + "#config-save, #ack-all, #lease-box button, #alarms button";
+  + "#config-save, #ack-all, #lease-box button, #alarms button, "
+  + "#length-proof-panel button, #length-proof-panel input";
 
 /** Why commands are disabled now ('' when they are not). */
 export function disabledReason() {
@@ -85,6 +86,14 @@ export function wireCommands(command) {
   $("apply-gap").onclick = () => command("gap target", "PUT", "/targets", { gap_override_m: Number($("gap-override").value) });
   $("clear-gap").onclick = () => command("model gap target", "PUT", "/targets", { clear_gap_override: true });
   $("apply-speed").onclick = () => command("speed limit", "PUT", "/targets", { max_line_speed_m_s: Number($("speed-limit").value) });
+  // issue 20: prove a length that was carried over (a restart, a jump)
+  $("length-confirm").onclick = () =>
+    command("confirm length", "POST", "/length/reference", { confirm: true }, "length-message");
+  $("length-set").onclick = () => {
+    const v = $("length-reference").value;
+    if (v === "" || !(Number(v) >= 0)) { say("length-message", "set length: give the length read at the mark, m", false); return; }
+    command(`length ${Number(v)} m`, "POST", "/length/reference", { length_m: Number(v) }, "length-message");
+  };
   $("usv-follow-on").onclick = () => command("USV follow", "PUT", "/usv/follow", { enabled: true });
   $("usv-follow-off").onclick = () => command("USV hold", "PUT", "/usv/follow", { enabled: false });
 

@@ -95,6 +95,8 @@ export function payoutText(speed) {
 export function showLength(s, maxLength, ids = {}) {
   const id = (k) => $(ids[k] || k);
   id("length-value").textContent = fmt(s.length_m, 2);
+  const proof = id("length-proof");
+  if (proof) proof.hidden = s.length_certain !== false; // issue 20: carried over, not counted
   const tl = id("target-length-value");
   if (tl) tl.textContent = fmt(s.target_length_m, 2);
   const mx = id("max-length-value");

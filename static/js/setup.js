@@ -5,6 +5,11 @@ import { $, fmt, ui } from "./store.js";
 
 export function showDiagnostics(s) {
   if ($("setup-view").hidden) return; // nobody looks: skip the work
+  const proven = s.length_certain !== false;
+  const pill = $("length-proof-state");
+  pill.textContent = proven ? "proven" : "NOT PROVEN";
+  pill.classList.toggle("pill-warn", !proven);
+  $("length-shown").textContent = fmt(s.length_m, 2);
   $("mode-value").textContent = s.mode + (s.previous_mode && s.mode === "release" ? ` (then ${s.previous_mode})` : "");
   $("flex-value").textContent = s.flex_counts ?? "—";
   $("flex-signal-value").textContent = fmt(s.flex_signal, 3);

@@ -105,3 +105,41 @@ def test_console_over_the_emulated_hardware_rig(emulated_rig: Path, tmp_path: Pa
         assert wait_for(lambda: state(client, VW)["mode"] == "hold")
         g = scene_geometry(app.state.console.runtime.latest())
         assert g.estimated and "ESTIMATED" in g.label
+
+
+def test_the_length_is_proven_over_rest_and_survives_a_restart(
+    emulated_rig: Path, tmp_path: Path
+) -> None:
+    """Issue 20 through the console: over a real rig the length starts unproven (no earlier run
+    saved one), length mode is refused with the reason until an operator confirms it (a
+    viewer may not), and a restart of the console carries the length over, doubted again."""
+    data = tmp_path / "data"
+    settings = make_settings(data, plant="hardware", rig_config=emulated_rig)
+    with TestClient(create_app(settings)) as client:
+        s = wait_for(lambda: (x := state(client, VW))["ages"]["feeder_s"] is not None and x, 20)
+        assert s["length_certain"] is False
+        doubt = [a["message"] for a in s["alarms"] if a["code"] == "length_uncertain"]
+        assert doubt and "no length was saved by an earlier run" in doubt[0]
+        r = client.put("/api/v1/mode", json={"mode": "length", "target_length_m": 10.5}, headers=OP)
+        assert r.status_code == 409 and "not proven" in r.json()["detail"]
+        bad = client.post("/api/v1/length/reference", json={}, headers=OP)
+        assert bad.status_code == 422  # neither confirm nor a length
+        bad = client.post("/api/v1/length/reference", json={"length_m": -1.0}, headers=OP)
+        assert bad.status_code == 422
+        r = client.post("/api/v1/length/reference", json={"confirm": True}, headers=VW)
+        assert r.status_code == 403
+        r = client.post("/api/v1/length/reference", json={"confirm": True}, headers=OP)
+        assert r.status_code == 200 and r.json()["accepted"], r.text
+        assert wait_for(lambda: state(client, VW)["length_certain"] is True)
+        audit = [e["action"] for e in client.get("/api/v1/audit", headers=OP).json()]
+        assert "length.reference" in audit
+        r = client.put("/api/v1/mode", json={"mode": "length", "target_length_m": 10.5}, headers=OP)
+        assert r.status_code == 200, r.text
+        saved = wait_for(lambda: abs(state(client, VW)["length_m"] - 10.5) < 0.02 and True, 20)
+        assert saved
+    assert (data / "deployed-length.json").exists()  # written at the stop
+    with TestClient(create_app(settings)) as client:
+        s = wait_for(lambda: (x := state(client, VW))["ages"]["feeder_s"] is not None and x, 20)
+        assert s["length_certain"] is False and abs(s["length_m"] - 10.5) < 0.05
+        doubt = [a["message"] for a in s["alarms"] if a["code"] == "length_uncertain"]
+        assert doubt and "the host restarted" in doubt[0], doubt

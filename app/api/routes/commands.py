@@ -1,13 +1,29 @@
-"""Operator commands: mode, targets, cable release, usv_follow (lease holder only) and STOP
-(anyone)."""
+"""Operator commands: mode, targets, cable release, the deployed length's reference,
+usv_follow (lease holder only) and STOP (anyone)."""
 
 from __future__ import annotations
 
 from fastapi import APIRouter
 
 from app.api.deps import ConsoleDep, OperatorDep, PrincipalDep
-from app.api.schemas import CommandOut, ErrorOut, ModeIn, ReleaseIn, TargetsIn, UsvFollowIn
-from controller.commands import CommandResult, Release, SetMode, SetTargets, SetUsvFollow, Stop
+from app.api.schemas import (
+    CommandOut,
+    ErrorOut,
+    LengthReferenceIn,
+    ModeIn,
+    ReleaseIn,
+    TargetsIn,
+    UsvFollowIn,
+)
+from controller.commands import (
+    CommandResult,
+    ReferenceLength,
+    Release,
+    SetMode,
+    SetTargets,
+    SetUsvFollow,
+    Stop,
+)
 
 router = APIRouter(tags=["commands"])
 
@@ -47,6 +63,19 @@ async def put_targets(body: TargetsIn, console: ConsoleDep, who: OperatorDep) ->
 async def post_release(body: ReleaseIn, console: ConsoleDep, who: OperatorDep) -> CommandOut:
     cmd = Release(length_m=body.length_m, speed_m_s=body.speed_m_s, source=who.name)
     return _out(await console.command(who, "release", body.model_dump(mode="json"), cmd))
+
+
+@router.post(
+    "/length/reference",
+    response_model=CommandOut,
+    responses=REFUSALS,
+    summary="Prove the deployed length: confirm it, or give it as read at a mark on the tether",
+)
+async def post_length_reference(
+    body: LengthReferenceIn, console: ConsoleDep, who: OperatorDep
+) -> CommandOut:
+    cmd = ReferenceLength(length_m=body.length_m, source=who.name)
+    return _out(await console.command(who, "length.reference", body.model_dump(mode="json"), cmd))
 
 
 @router.put(
