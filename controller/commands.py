@@ -47,6 +47,7 @@ class AlarmCode(enum.StrEnum):
     MOTION_MISMATCH = "motion_mismatch"  # the line does not move the way the motor is driven
     BOARD_RESTARTED = "board_restarted"  # the feeder board rebooted (its count started again)
     LENGTH_UNCERTAIN = "length_uncertain"  # the length is carried over, not proven
+    LOOP_STALLED = "loop_stalled"  # the tick itself did not run for longer than the feeder may
 
 
 class Severity(enum.StrEnum):

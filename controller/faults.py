@@ -63,11 +63,13 @@ def hardware_faults(
     motion: str,
     powered: bool,
     feeder_seen: bool,
+    loop_gap_s: float,
     config: ControllerConfig,
 ) -> list[tuple[AlarmCode, str]]:
     """The hardware faults one tick shows: a board restart, an encoder jump and implausible
-    feedback in any mode; the board's fault bits, the feedback lost and a motion mismatch while
-    a powered mode runs (in hold the board waits for commands with its watchdog bit set, and
+    feedback in any mode; the board's fault bits, the feedback lost, a motion mismatch and a
+    tick that came longer after the last than the feeder's age limit (the host stalled) while a
+    powered mode runs (in hold the board waits for commands with its watchdog bit set, and
     before the first sample nothing was lost)."""
     out: list[tuple[AlarmCode, str]] = []
     if restarted:
@@ -87,4 +89,12 @@ def hardware_faults(
         out.append((AlarmCode.FEEDER_STALE, f"Feeder feedback lost while powered: {why}"))
     if motion:
         out.append((AlarmCode.MOTION_MISMATCH, f"Motion not as driven: {motion}"))
+    watchdog = config.feeder.watchdog_s
+    if loop_gap_s > watchdog:  # the host hung: the board's watchdog stopped the motor
+        msg = (
+            f"The control loop did not run for {loop_gap_s:.2f} s, longer than the feeder "
+            f"board's {watchdog:.2f} s watchdog: nothing supervised the feeder and the board "
+            f"stopped the motor"
+        )
+        out.append((AlarmCode.LOOP_STALLED, msg))
     return out

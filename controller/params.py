@@ -155,6 +155,10 @@ class FeederParams:
     # the tether's usable length on the feeder: limits.max_length_m never exceeds it (the
     # experiments' 25 m tether, Section 4.1)
     tether_length_m: Annotated[float, Interval(gt=0.0, le=TETHER_LENGTH_MAX_M)] = 25.0
+    # the board stops the motor when no command came for this long (its watchdog, CFG's
+    # watchdog_ms: the protocol's 50..5000 ms): a tick later than this after the last one left
+    # the feeder unsupervised, and the core latches it (issue 20, LOOP_STALLED)
+    watchdog_s: Annotated[float, Interval(ge=0.05, le=5.0)] = 0.25
 
     @property
     def metres_per_tick(self) -> float:

@@ -250,6 +250,7 @@ class FeederController:
         t = inputs.t_s
         last = self._last_t_s
         dt = cfg.dt_s if last is None else clamp(t - last, 0.0, _MAX_DT_S)
+        gap_s = 0.0 if last is None else t - last
         self._last_t_s = t
         self._feeder.length.begin(t)
         fb = inputs.feeder
@@ -290,6 +291,7 @@ class FeederController:
             motion,
             powered,
             self._feeder_seen,
+            gap_s,
             cfg,
         )
         self._feeder_seen = self._feeder_seen or m.verdict.feeder_fresh

@@ -98,6 +98,7 @@ def feeder_params(config: HardwareConfig) -> FeederParams:
         max_line_speed_m_s=f.max_line_speed_m_s,
         max_current_a=f.max_current_a,
         min_supply_v=f.min_supply_v,
+        watchdog_s=f.watchdog_ms / 1000.0,
     )
 
 

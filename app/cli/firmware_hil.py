@@ -210,6 +210,11 @@ def _run(
             ]
 
         _wait(ready, 60.0, "tetherctl serve with feedback from the firmware and the ROV", 0.2)
+        # a fresh data directory: no length was saved, so it starts unproven (issue 20); the
+        # operator confirms the rig's initial length, as at the start of a first dive
+        code, answer = console.call("POST", "/length/reference", {"confirm": True}, operator=True)
+        if code != 200:
+            raise RuntimeError(f"POST /length/reference: {code} {answer}")
         code, answer = console.call("PUT", "/mode", {"mode": "gap"}, operator=True)
         if code != 200:
             raise RuntimeError(f"PUT /mode gap: {code} {answer}")
@@ -256,13 +261,34 @@ def _run(
             os.killpg(proc.pid, signal.SIGCONT)
         result["watchdog_ms"] = round((st.brake_rise_us - st.last_cmd_us) / 1000.0, 3)
         rise_us = st.brake_rise_us
-        # the host resumes: it sees WATCHDOG (FEEDER_FAULT), holds once, the bit clears at that
-        # valid command, and gap control releases the brake again
+        # the host resumes: it sees WATCHDOG (FEEDER_FAULT) while driving, holds (the bit
+        # clears at that valid command) and, since issue 20, stays held, latched, until a
+        # person re-selects a mode; then the brake is released again
+        seen: list[dict[str, Any]] = []
+
+        def latched() -> bool:
+            seen.append(console.state())
+            return bool(seen[-1]["rearm_required"])
+
+        try:
+            _wait(latched, 10.0, "the fault latched", 0.1)
+        except TimeoutError:
+            s = seen[-1]
+            raise TimeoutError(f"not latched: mode {s['mode']}, alarms {s['alarms']}") from None
+        time.sleep(0.5)
+        held = board.state
+        assert held is not None and held.brake == 1, "the motor restarted by itself"
+        again = {"mode": "length", "target_length_m": target}
+        rearmed = board.state  # the MCU's clock just before the operator's re-arm
+        code, answer = console.call("PUT", "/mode", again, operator=True)
+        if code != 200:
+            raise RuntimeError(f"PUT /mode length (the re-arm): {code} {answer}")
         st = board.wait_state(
             lambda s: s.brake_fall_us > rise_us and s.brake == 0, 10.0, "the host back in control"
         )
-        assert resumed is not None
-        result["watchdog_recovery_ms"] = round((st.brake_fall_us - resumed.t_us) / 1000.0, 1)
+        assert resumed is not None and rearmed is not None
+        # from the re-arm command to the brake released: the command's way through the console
+        result["watchdog_recovery_ms"] = round((st.brake_fall_us - rearmed.t_us) / 1000.0, 1)
         console.call("POST", "/stop")
         proc.send_signal(signal.SIGINT)
         proc.wait(timeout=30)

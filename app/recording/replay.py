@@ -100,6 +100,13 @@ def state_from_row(row: tuple[Any, ...], run: RunInfo) -> dict[str, Any]:
         "flex_counts": _int(row, "flex_counts"),
         "flex_signal": _num(row, "flex_signal"),
         "release_remaining_m": _num(row, "release_remaining_m"),
+        # schema 2 (issue 20); a schema-1 row: proven unless the alarm said otherwise
+        "length_certain": bool(
+            row[c["length_certain"]]
+            if row[c["length_certain"]] is not None
+            else "length_uncertain" not in alarms
+        ),
+        "rearm_required": bool(row[c["rearm_required"]] or 0),
         "feeder_state": "unknown",  # not recorded
         "usv_state": "none",  # not recorded (schema 1)
         "usv_offset_m": None,

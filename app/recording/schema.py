@@ -15,7 +15,7 @@ from typing import Any
 
 from app.runtime.api import RuntimeSnapshot
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2  # 2: length_certain, rearm_required (issue 20); 1's files gain them on open
 
 # (column, SQLite type, description) of the ticks table, in row order (after run_id).
 TICK_COLUMNS: tuple[tuple[str, str, str], ...] = (
@@ -71,6 +71,8 @@ TICK_COLUMNS: tuple[tuple[str, str, str], ...] = (
     ("rov_yaw_rad", "REAL", "sim only: ROV yaw"),
     ("trajectory", "TEXT", "sim only: running paper trajectory"),
     ("trajectory_t_s", "REAL", "sim only: time into the trajectory"),
+    ("length_certain", "INTEGER", "1: the deployed length is proven (issue 20)"),
+    ("rearm_required", "INTEGER", "1: a hardware fault is latched until a mode is selected"),
 )
 TICK_NAMES: tuple[str, ...] = tuple(c[0] for c in TICK_COLUMNS)
 NCOL = len(TICK_COLUMNS)
@@ -136,9 +138,16 @@ def connect(path: str, *, readonly: bool = False) -> sqlite3.Connection:
 
 
 def create_schema(conn: sqlite3.Connection) -> None:
+    """The tables, or an older file brought up to date: the tick columns it lacks are added
+    (NULL in its old rows: not recorded then)."""
     conn.executescript(_DDL)
+    have = {str(row[1]) for row in conn.execute("PRAGMA table_info(ticks)")}
+    for name, kind, _ in TICK_COLUMNS:
+        if name not in have:  # names and types are this module's constants
+            conn.execute(f"ALTER TABLE ticks ADD COLUMN {name} {kind}")
     conn.execute(
-        "INSERT OR IGNORE INTO meta (key, value) VALUES ('schema_version', ?)",
+        "INSERT INTO meta (key, value) VALUES ('schema_version', ?) "
+        "ON CONFLICT(key) DO UPDATE SET value = excluded.value",
         (str(SCHEMA_VERSION),),
     )
 
@@ -222,4 +231,6 @@ def tick_row(snap: RuntimeSnapshot) -> tuple[Any, ...]:
         *truth,
         sim.trajectory if sim is not None else None,
         _f(sim.trajectory_t_s) if sim is not None else None,
+        int(s.length_certain),
+        int(s.rearm_required),
     )

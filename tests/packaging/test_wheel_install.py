@@ -63,8 +63,9 @@ def _copy_source(dst: Path) -> None:
         *sources, _ = rest.split()
         for name in sources:
             src = ROOT / name
+            (dst / name).parent.mkdir(parents=True, exist_ok=True)
             if src.is_dir():
-                shutil.copytree(src, dst / name, ignore=ignore)
+                shutil.copytree(src, dst / name, ignore=ignore, dirs_exist_ok=True)
             else:
                 shutil.copy2(src, dst / name)
 

@@ -212,3 +212,29 @@ def test_flush_interval_bounded(tmp_path: Path, bad: float) -> None:
 
 def test_columns_unique() -> None:
     assert len(set(TICK_NAMES)) == len(TICK_NAMES)
+
+
+def test_a_schema_1_file_gains_the_new_columns_and_keeps_its_runs(tmp_path: Path) -> None:
+    """Issue 20 added two tick columns (schema 2): a file written before is brought up to date
+    on open, its old rows read back with them NULL (not recorded then)."""
+    from app.recording import schema
+
+    path = tmp_path / "old.sqlite3"
+    new = ("length_certain", "rearm_required")
+    old_columns = [c for c in schema.TICK_COLUMNS if c[0] not in new]
+    conn = sqlite3.connect(path)
+    ddl = schema._DDL.replace(
+        ", ".join(f"{n} {k}" for n, k, _ in schema.TICK_COLUMNS),
+        ", ".join(f"{n} {k}" for n, k, _ in old_columns),
+    )
+    conn.executescript(ddl)
+    conn.execute("INSERT INTO meta (key, value) VALUES ('schema_version', '1')")
+    conn.commit()
+    conn.close()
+    conn = schema.connect(str(path))
+    schema.create_schema(conn)
+    names = [str(r[1]) for r in conn.execute("PRAGMA table_info(ticks)")]
+    assert tuple(names[-2:]) == new
+    (version,) = conn.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone()
+    assert version == str(schema.SCHEMA_VERSION) == "2"
+    conn.close()

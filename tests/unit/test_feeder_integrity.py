@@ -359,11 +359,11 @@ def test_outages_resets_and_jumps_never_change_the_length_silently(
         w.silent = kind == "outage"
         if kind == "reboot":
             w.reboot(k * DT, with_counter=pwm > 0.0)
-        elif kind == "jump":  # beyond the allowance for one period (588 ticks) plus what
-            # the wheel itself turns in it (391 at full speed): a smaller jump added to the
-            # wheel's own motion can look like motion to any count (the motion check catches
-            # a count that runs the wrong way)
-            w.jump_ticks += int(math.copysign(1000 + abs(pwm) * 1e6, pwm))
+        elif kind == "jump":  # beyond what the wheel could turn since the last sample
+            # (588 ticks a period, up to 50 periods of outage here, plus the wheel's own
+            # motion): a smaller jump is motion to any count (the motion check catches a count
+            # that runs the wrong way)
+            w.jump_ticks += int(math.copysign(60_000 + abs(pwm) * 1e6, pwm))
         driven = FeederCommand(pwm=pwm, enable=True, brake=False)
         for i in range(n):
             out = tick(10**8 if kind == "spike" and i == 0 else 0)
