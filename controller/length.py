@@ -17,11 +17,17 @@ import math
 from dataclasses import dataclass
 
 from controller.config import ControllerConfig
-from controller.feeder import LengthCounter
+from controller.feeder import LengthCounter, LengthLimitVerdict, length_limit_verdict
 from controller.params import FeederParams
 from controller.safety import encoder_travel_allowed_ticks
 
-__all__ = ["CarriedLength", "LengthDoubt", "LengthTracker", "reference_problem"]
+__all__ = [
+    "CarriedLength",
+    "LengthDoubt",
+    "LengthTracker",
+    "reference_problem",
+    "reference_refusal",
+]
 
 
 @dataclass(frozen=True, slots=True)
@@ -41,6 +47,19 @@ class LengthDoubt:
     reason: str
     since_t_s: float
     anchor_m: float
+
+
+def reference_refusal(
+    length_m: object, steering_on_length: bool, mode: str, feeder: FeederParams
+) -> str:
+    """Why a reference (``length_m``; None: confirm the length shown) is refused now ('' when it
+    is not): never while the feeder steers on the length, never beyond the tether."""
+    if steering_on_length:
+        return (
+            f"the length cannot be referenced in {mode} mode, which steers on it: hold the "
+            f"feeder first."
+        )
+    return "" if length_m is None else reference_problem(length_m, feeder)
 
 
 def reference_problem(length_m: object, feeder: FeederParams) -> str:
@@ -87,6 +106,13 @@ class LengthTracker:
     @property
     def metres_per_tick(self) -> float:
         return self._counter.metres_per_tick
+
+    @property
+    def doubt_reason(self) -> str:
+        """Why the length is not proven ('' when it is)."""
+        if self._pending is not None:
+            return self._pending
+        return self.doubt.reason if self.doubt is not None else ""
 
     @property
     def certain(self) -> bool:
@@ -143,6 +169,23 @@ class LengthTracker:
         """A person read the deployed length at a mark on the tether: count from here."""
         self._counter.set_length(length_m)
         self.confirm()
+
+    def limit_verdict(self, config: ControllerConfig) -> LengthLimitVerdict:
+        """The caps the length limits put on the line speed; on an unproven length the limits
+        are drawn in to the travel allowed since the doubt began."""
+        lim = config.limits
+        lo, hi = lim.min_length_m, lim.max_length_m
+        travel = self.travel_bounds_m(config)
+        if travel is not None:
+            lo, hi = max(lo, travel[0]), min(hi, travel[1])
+        return length_limit_verdict(
+            self.length_m,
+            lo,
+            hi,
+            lim.max_line_accel_m_s2,
+            config.gains.approach_kp_1_s,
+            self.metres_per_tick,
+        )
 
     def travel_bounds_m(self, config: ControllerConfig) -> tuple[float, float] | None:
         """While uncertain: the lengths the line may move between (``length.uncertain_travel_m``

@@ -173,6 +173,7 @@ class FeederMonitor:
         self._previous: FeederFeedback | None = None  # the sample before it (jump reference)
         self._usable: FeederFeedback | None = None  # the last sample with usable numbers
         self._broken = False  # a count jumped since the last counted sample
+        self.seen_fresh = False  # a fresh sample has been seen (losing the feeder is a fault)
 
     def observe(self, fb: FeederFeedback, config: ControllerConfig) -> FeederObservation:
         """Judge a sample; from a usable, plausible one: the length, the stall detector and

@@ -13,6 +13,7 @@ from controller.commands import Mode
 from controller.config import ControllerConfig
 from controller.length import LengthTracker
 from controller.measure import Measurements
+from controller.mode_table import spec
 from controller.modes import ReleaseRun
 from controller.safety import refusal_reason
 
@@ -45,6 +46,13 @@ class ReleaseSupervisor:
         self.run: ReleaseRun | None = None
         self.stretched_since_t_s: float | None = None
 
+    def reconfigure(self, config: ControllerConfig) -> None:
+        """A release in progress keeps to the new speed limits."""
+        run = self.run
+        if run is not None:
+            top = config.limits.max_line_speed_m_s if run.auto else config.release.max_speed_m_s
+            run.speed_m_s = min(run.speed_m_s, top)
+
     def remaining_m(self, ticks: int | None, metres_per_tick: float) -> float | None:
         run = self.run
         if run is None or ticks is None:
@@ -59,6 +67,56 @@ class ReleaseSupervisor:
             and m.ticks is not None
             and run.done(m.ticks, m.line_speed_m_s, config.release.done_speed_m_s)
         )
+
+    def auto(
+        self,
+        m: Measurements,
+        mode: Mode,
+        reference_gap_m: float,
+        able: bool,
+        target_line_speed_m_s: float,
+        operator_max_m_s: float | None,
+        config: ControllerConfig,
+    ) -> tuple[ReleaseWatch, float | None]:
+        """The stretched watch and the auto-release (Section 4.2): a V-system stretched for
+        ``release.stretched_time_s`` in a mode the table marks starts a release of
+        ``release.length_m`` (returned: its speed; None: none starts), when the feeder is
+        ``able`` (fresh, plausible feedback, no stall, a proven length) and it stays within
+        the maximum length; else the watch says why not."""
+        rc = config.release
+        stretched_long = self.watch(m, mode, reference_gap_m, config)
+        if not (stretched_long and rc.auto_enabled and spec(mode).auto_release and able):
+            return ReleaseWatch(stretched_long, "", mode, reference_gap_m), None
+        if m.ticks is None:
+            return ReleaseWatch(stretched_long, "", mode, reference_gap_m), None
+        if m.length_m + rc.length_m > config.limits.max_length_m:
+            why = " (auto-release impossible: it would exceed the maximum length)"
+            return ReleaseWatch(True, why, mode, reference_gap_m), None
+        speed = auto_release_speed_m_s(m, target_line_speed_m_s, operator_max_m_s, config)
+        self.stretched_since_t_s = None
+        return ReleaseWatch(False, "", mode, reference_gap_m), speed
+
+    def command(
+        self,
+        length_m: float,
+        speed_m_s: float,
+        m: Measurements,
+        mode: Mode,
+        length: LengthTracker,
+        stall_latched: bool,
+        latched_fault: str,
+        operator_max_m_s: float | None,
+        config: ControllerConfig,
+    ) -> tuple[str, float]:
+        """An operator's release: why it is refused ('' when it is not), and its speed (at
+        most ``release.max_speed_m_s`` and the operator's line-speed limit)."""
+        why = release_refusal(
+            length_m, speed_m_s, m, mode, self, length, stall_latched, latched_fault, config
+        )
+        if why:
+            return why, 0.0
+        speed = min(float(speed_m_s), config.release.max_speed_m_s)
+        return "", speed if operator_max_m_s is None else min(speed, operator_max_m_s)
 
     def watch(
         self, m: Measurements, mode: Mode, reference_gap_m: float, config: ControllerConfig
@@ -112,7 +170,7 @@ def release_refusal(
         st.flex_max_age_s,
         st.vehicle_max_age_s,
         stall_latched=stall_latched,
-        length_doubt=length.doubt.reason if length.doubt is not None else "",
+        length_doubt=length.doubt_reason,
         latched_fault=latched_fault,
     )
     if reason:

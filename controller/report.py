@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from controller.commands import Alarm, ControllerStatus, InputAges, Mode, Severity
 from controller.measure import Measurements, finite_or_none
 from controller.signals import FeederCommand, TetherStatus
-from controller.targets import Targets
+from controller.targets import OperatorTargets, Targets
 from controller.usv import UsvDecision
 
 __all__ = ["ModeReport", "controller_status", "tether_status"]
@@ -28,6 +28,29 @@ class ModeReport:
     max_line_speed_m_s: float | None = None  # the operator's line-speed limit
     length_certain: bool = True  # the deployed length is proven
     rearm_required: bool = False  # a hardware fault is latched
+
+    @classmethod
+    def of(
+        cls,
+        mode: Mode,
+        previous_mode: Mode | None,
+        targets: OperatorTargets,
+        target_line_speed_m_s: float,
+        release_remaining_m: float | None,
+        length_certain: bool,
+        rearm_required: bool,
+    ) -> ModeReport:
+        return cls(
+            mode=mode,
+            previous_mode=previous_mode,
+            target_length_m=targets.length_m if mode == Mode.LENGTH else None,
+            target_line_speed_m_s=target_line_speed_m_s,
+            release_remaining_m=release_remaining_m,
+            gap_override_m=targets.gap_override_m,
+            max_line_speed_m_s=targets.max_line_speed_m_s,
+            length_certain=length_certain,
+            rearm_required=rearm_required,
+        )
 
 
 def controller_status(

@@ -46,8 +46,8 @@ from controller.commands import (
 from controller.config import ControllerConfig
 from controller.drive import FeederDrive
 from controller.faults import FaultLatch, hardware_faults
-from controller.feeder import clamp, length_limit_verdict
-from controller.length import CarriedLength, reference_problem
+from controller.feeder import clamp
+from controller.length import CarriedLength, reference_refusal
 from controller.measure import (
     FeederMonitor,
     FeederObservation,
@@ -63,8 +63,6 @@ from controller.motion import MotionCheck
 from controller.release import (
     ReleaseSupervisor,
     ReleaseWatch,
-    auto_release_speed_m_s,
-    release_refusal,
 )
 from controller.report import ModeReport, controller_status, tether_status
 from controller.safety import refusal_reason
@@ -144,9 +142,8 @@ class FeederController:
         initial_mode: Mode = Mode.HOLD,
         carried: CarriedLength | None = None,
     ) -> None:
-        """``carried``: the length the last run left (the runtime persists it), doubted until
-        a person confirms it; without it the configured ``initial_length_m`` is the length at
-        the first encoder sample (the simulated plant's, a test's)."""
+        """``carried``: the length the last run left (doubted until a person proves it); else
+        ``config.initial_length_m`` is the length at the first encoder sample."""
         if not isinstance(config, ControllerConfig):
             raise ValueError("config must be a ControllerConfig")
         config.validate()
@@ -170,7 +167,6 @@ class FeederController:
         self._alarms = AlarmLatch()
         self._faults = FaultLatch()
         self._motion = MotionCheck()
-        self._feeder_seen = False  # a fresh feeder sample has been seen (its loss is a fault)
         self._usv = UsvFollower(config.usv)
 
     # ------------------------------------------------------------------ properties
@@ -211,10 +207,7 @@ class FeederController:
             return CommandResult(marker, False, f"configuration refused: {exc}", t)
         self._feeder.length.reconfigure(self._cfg, config)
         self._drive.reconfigure(config)
-        run = self._release.run
-        if run is not None:
-            top = config.limits.max_line_speed_m_s if run.auto else config.release.max_speed_m_s
-            run.speed_m_s = min(run.speed_m_s, top)
+        self._release.reconfigure(config)
         self._targets.reconfigure(config)
         self._cfg = config
         self._usv.config = config.usv
@@ -290,11 +283,11 @@ class FeederController:
             observed.jumped,
             motion,
             powered,
-            self._feeder_seen,
+            self._feeder.seen_fresh,
             gap_s,
             cfg,
         )
-        self._feeder_seen = self._feeder_seen or m.verdict.feeder_fresh
+        self._feeder.seen_fresh = self._feeder.seen_fresh or m.verdict.feeder_fresh
         new = [self._faults.record(code, why, t) for code, why in faults]
         if any(new) and powered:
             self._switch(Mode.HOLD)
@@ -307,8 +300,11 @@ class FeederController:
             self._switch(Mode.HOLD)
             self._usv.set_enabled(False)
             return CommandResult(cmd, True, "", t)
-        if isinstance(cmd, SetUsvFollow):
-            return self._set_usv_follow(cmd, m)
+        if isinstance(cmd, SetUsvFollow):  # on only when the USV can follow now
+            why = self._usv.refusal(cmd.enabled, m.t_s, m.usv, m.vehicle)
+            if not why:
+                self._usv.set_enabled(cmd.enabled)
+            return CommandResult(cmd, not why, why, t)
         if isinstance(cmd, SetMode):
             return self._set_mode(cmd, m)
         if isinstance(cmd, SetTargets):
@@ -339,61 +335,34 @@ class FeederController:
             st.feeder_max_age_s,
             st.flex_max_age_s,
             st.vehicle_max_age_s,
-            length_doubt=self._length_doubt(),
+            length_doubt=self._feeder.length.doubt_reason,
         )
         if reason:
             return CommandResult(cmd, False, reason, t)
-        target_length: float | None = None
-        if spec(mode).outer is Outer.LENGTH:
-            target_length = self._feeder.length.length_m
-            if cmd.target_length_m is not None:
-                bad = length_target_problem(cmd.target_length_m, cfg.limits)
-                if bad:
-                    return CommandResult(cmd, False, bad, t)
-                target_length = float(cmd.target_length_m)
+        length_mode = spec(mode).outer is Outer.LENGTH
+        target_length = cmd.target_length_m if cmd.target_length_m is not None else self.length_m
+        bad = length_target_problem(target_length, cfg.limits) if length_mode else ""
+        if bad and cmd.target_length_m is not None:
+            return CommandResult(cmd, False, bad, t)
         self._feeder.stall.clear()
         self._faults.rearm()  # a person re-selected a mode
         self._switch(mode)
-        if spec(mode).outer is Outer.LENGTH:
-            self._targets.length_m = target_length
+        if length_mode:
+            self._targets.length_m = float(target_length)
         return CommandResult(cmd, True, "", t)
 
-    def _length_doubt(self) -> str:
-        doubt = self._feeder.length.doubt
-        return doubt.reason if doubt is not None else ""
-
     def _reference(self, cmd: ReferenceLength, m: Measurements) -> CommandResult:
-        """The operator proves the length: confirms the one shown, or gives the one read at a
-        mark. Refused while the feeder steers on the length."""
-        if spec(self._mode).length is Need.REQUIRED:
-            why = (
-                f"the length cannot be referenced in {self._mode.value} mode, which steers on "
-                f"it: hold the feeder first."
-            )
-            return CommandResult(cmd, False, why, m.t_s)
-        if cmd.length_m is None:
+        """The operator proves the length: confirms the one shown, or gives the one at a mark."""
+        s = spec(self._mode)
+        why = reference_refusal(
+            cmd.length_m, s.length is Need.REQUIRED, self._mode.value, self._cfg.feeder
+        )
+        given = cmd.length_m
+        if not why and given is None:
             self._feeder.length.confirm()
-            return CommandResult(cmd, True, "", m.t_s)
-        bad = reference_problem(cmd.length_m, self._cfg.feeder)
-        if bad:
-            return CommandResult(cmd, False, bad, m.t_s)
-        self._feeder.length.reference(float(cmd.length_m))
-        return CommandResult(cmd, True, "", m.t_s)
-
-    def _set_usv_follow(self, cmd: SetUsvFollow, m: Measurements) -> CommandResult:
-        """usv_follow on (refused, with the reason, unless the USV can follow now) or off."""
-        if not isinstance(cmd.enabled, bool):
-            return CommandResult(cmd, False, "usv_follow: enabled must be true or false.", m.t_s)
-        if cmd.enabled:
-            if m.usv is None:
-                return CommandResult(
-                    cmd, False, "usv_follow refused: this rig has no USV (a fixed feeder).", m.t_s
-                )
-            why = self._usv.problem(m.t_s, m.usv, m.vehicle)
-            if why:
-                return CommandResult(cmd, False, f"usv_follow refused: {why}.", m.t_s)
-        self._usv.set_enabled(cmd.enabled)
-        return CommandResult(cmd, True, "", m.t_s)
+        elif not why and given is not None:
+            self._feeder.length.reference(float(given))
+        return CommandResult(cmd, not why, why, m.t_s)
 
     def _release_command(
         self,
@@ -403,30 +372,19 @@ class FeederController:
         m: Measurements,
         clear_stall: bool,
     ) -> CommandResult:
-        cfg, t = self._cfg, m.t_s
         latched = "" if clear_stall else "; ".join(f.message for f in self._faults.faults)
-        why = release_refusal(
-            length_m,
-            speed_m_s,
-            m,
-            self._mode,
-            self._release,
-            self._feeder.length,
-            self._feeder.stall.latched and not clear_stall,
-            latched,
-            cfg,
+        stall = self._feeder.stall.latched and not clear_stall
+        ops = self._targets.max_line_speed_m_s
+        why, speed = self._release.command(
+            length_m, speed_m_s, m, self._mode, self._feeder.length, stall, latched, ops, self._cfg
         )
         if why or m.ticks is None:
-            return CommandResult(cmd, False, why, t)
+            return CommandResult(cmd, False, why, m.t_s)
         if clear_stall:  # a mode selection: it re-arms
             self._feeder.stall.clear()
             self._faults.rearm()
-        speed = min(float(speed_m_s), cfg.release.max_speed_m_s)
-        operator_max = self._targets.max_line_speed_m_s
-        if operator_max is not None:
-            speed = min(speed, operator_max)
         self._start_release(m.ticks, float(length_m), speed, False)
-        return CommandResult(cmd, True, "", t)
+        return CommandResult(cmd, True, "", m.t_s)
 
     # ------------------------------------------------------------------ 3. supervise release
     def _supervise_release(self, m: Measurements) -> ReleaseWatch:
@@ -437,25 +395,13 @@ class FeederController:
             self._finish_release(m.length_m)
         mode = self._mode
         ref = reference_target_gap_m(mode, m, self._targets.gap_override_m, self._model, cfg.gap)
-        stretched_long = self._release.watch(m, mode, ref, cfg)
-        if not (
-            stretched_long
-            and cfg.release.auto_enabled
-            and spec(mode).auto_release
-            and m.feeder_ok
-            and not self._feeder.stall.latched
-            and self._feeder.length.certain
-            and m.ticks is not None
-        ):
-            return ReleaseWatch(stretched_long, "", mode, ref)
-        if m.length_m + cfg.release.length_m > cfg.limits.max_length_m:
-            why = " (auto-release impossible: it would exceed the maximum length)"
-            return ReleaseWatch(True, why, mode, ref)
-        ts = self._targets
-        speed = auto_release_speed_m_s(m, self._drive.line_speed_m_s, ts.max_line_speed_m_s, cfg)
-        self._start_release(m.ticks, cfg.release.length_m, speed, True)
-        self._release.stretched_since_t_s = None
-        return ReleaseWatch(False, "", mode, ref)
+        able = m.feeder_ok and not self._feeder.stall.latched and self._feeder.length.certain
+        watch, speed = self._release.auto(
+            m, mode, ref, able, self._drive.line_speed_m_s, self._targets.max_line_speed_m_s, cfg
+        )
+        if speed is not None and m.ticks is not None:
+            self._start_release(m.ticks, cfg.release.length_m, speed, True)
+        return watch
 
     # ------------------------------------------------------------------ 4. target
     def _target(self, m: Measurements, watch: ReleaseWatch) -> Targets:
@@ -483,21 +429,24 @@ class FeederController:
             or (s.gap is Need.REQUIRED and gap is None and not on_grace)
             or (s.vehicle is Need.REQUIRED and m.rov_command_m_s is None)
         )
-        lo, hi = lim.min_length_m, lim.max_length_m
-        travel = self._feeder.length.travel_bounds_m(cfg)  # the length unproven: a short leash
-        if travel is not None:
-            lo, hi = max(lo, travel[0]), min(hi, travel[1])
-        limits = length_limit_verdict(
-            m.length_m,
-            lo,
-            hi,
-            lim.max_line_accel_m_s2,
-            cfg.gains.approach_kp_1_s,
-            self._feeder.length.metres_per_tick,
-        )
+        limits = self._feeder.length.limit_verdict(cfg)
         # the outer loops run only when they drive the motor (the hybrid gate keeps time)
         powered = not failsafe and s.drive is Drive.POWERED
-        request = self._outer(mode, m, target_gap) if powered else 0.0
+        request = (
+            outer_request_m_s(
+                mode,
+                m,
+                target_gap,
+                ts.length_m,
+                self._release.run,
+                self._gap.rate.rate_m_s,
+                self._hybrid,
+                self._feeder.length.metres_per_tick,
+                cfg,
+            )
+            if powered
+            else 0.0
+        )
         extra = 0.0
         if powered and s.outer is Outer.GAP:
             # the tension guard: the flex cannot say how stretched the V is beyond its range
@@ -507,19 +456,6 @@ class FeederController:
                 extra = tension_extra_m_s(m.tension_n, cfg)
         vmax = ts.max_speed_m_s(lim)
         return Targets(mode, target_gap, failsafe, request + extra, vmax, limits, grace, extra)
-
-    def _outer(self, mode: Mode, m: Measurements, target_gap: float) -> float:
-        return outer_request_m_s(
-            mode,
-            m,
-            target_gap,
-            self._targets.length_m,
-            self._release.run,
-            self._gap.rate.rate_m_s,
-            self._hybrid,
-            self._feeder.length.metres_per_tick,
-            self._cfg,
-        )
 
     # ------------------------------------------------------------------ 7. report
     def _report(
@@ -545,19 +481,15 @@ class FeederController:
         )
         alarms = self._alarms.stamp(active_alarms(facts, self._cfg), m.t_s)
         run = self._release.run
-        releasing = run is not None and self._mode == Mode.RELEASE
-        state = ModeReport(
-            mode=self._mode,
-            previous_mode=run.return_mode if run is not None and releasing else self._previous_mode,
-            target_length_m=self._targets.length_m if self._mode == Mode.LENGTH else None,
-            target_line_speed_m_s=self._drive.line_speed_m_s,
-            release_remaining_m=self._release.remaining_m(
-                m.ticks, self._feeder.length.metres_per_tick
-            ),
-            gap_override_m=self._targets.gap_override_m,
-            max_line_speed_m_s=self._targets.max_line_speed_m_s,
-            length_certain=self._feeder.length.certain,
-            rearm_required=bool(self._faults),
+        previous = run.return_mode if run is not None and self._mode == Mode.RELEASE else None
+        state = ModeReport.of(
+            self._mode,
+            previous or self._previous_mode,
+            self._targets,
+            self._drive.line_speed_m_s,
+            self._release.remaining_m(m.ticks, self._feeder.length.metres_per_tick),
+            self._feeder.length.certain,
+            bool(self._faults),
         )
         status = controller_status(m, tg, state, command, alarms, usv)
         tether = tether_status(m, tg, self._mode, command, alarms)
@@ -577,8 +509,7 @@ class FeederController:
         self._drive.mode_changed()
 
     def _switch(self, mode: Mode) -> None:
-        """Change mode (nothing when it is the mode already); a release remembers the mode it
-        returns to, not itself."""
+        """Change mode (if it changes); a release remembers the mode it returns to."""
         if mode == self._mode:
             return
         previous = self._previous_mode if self._mode == Mode.RELEASE else self._mode

@@ -88,6 +88,20 @@ class UsvFollower:
         self._moving = False
         self._hold_at = None
 
+    def refusal(
+        self, enabled: object, t_s: float, usv: UsvTelemetry | None, rov: VehicleTelemetry | None
+    ) -> str:
+        """Why ``usv_follow`` cannot be switched to ``enabled`` now ('' when it can): on only
+        when there is a USV that can follow."""
+        if not isinstance(enabled, bool):
+            return "usv_follow: enabled must be true or false."
+        if not enabled:
+            return ""
+        if usv is None:
+            return "usv_follow refused: this rig has no USV (a fixed feeder)."
+        why = self.problem(t_s, usv, rov)
+        return f"usv_follow refused: {why}." if why else ""
+
     def problem(self, t_s: float, usv: UsvTelemetry | None, rov: VehicleTelemetry | None) -> str:
         """Why the USV cannot follow now ('' when it can)."""
         stale = self.stale(t_s, usv, rov)

@@ -110,6 +110,8 @@ case "$cmd" in
     build)
         need_tools
         mkdir -p "$OUT"
+        exec 9>"$OUT/.build.lock"
+        flock 9  # one build at a time into $OUT (parallel test workers, a developer's hil run)
         start=$(date +%s%N)
         build_firmware
         report_size

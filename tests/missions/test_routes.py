@@ -46,8 +46,9 @@ def test_missions_over_rest(tmp_path: Path) -> None:
         r = c.delete(f"/api/v1/missions/{mid}", headers=OP_B)  # any operator may cancel
         assert r.status_code == 200 and r.json()["state"] == "cancelled"
         assert r.json()["reason"] == "cancelled by bob"
-        state = c.app.state.console.runtime.latest().status  # type: ignore[attr-defined]
-        assert state.mode.value == "hold"
+        runtime = c.app.state.console.runtime  # type: ignore[attr-defined]
+        # the cancel's hold was applied by a tick; its snapshot is published right after
+        assert poll(lambda: runtime.latest().status.mode.value == "hold" or None)
         assert c.get("/api/v1/missions/m99", headers=VW).status_code == 404
         # the recording holds the mission's events and its commands
         run_id = c.get("/api/v1/runs", headers=VW).json()[-1]["id"]

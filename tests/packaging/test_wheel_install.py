@@ -87,10 +87,17 @@ def installed(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
     (wheel,) = wheels.glob("tetherctl-*.whl")
     venv = base / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=120)
-    pip = [str(venv / "bin" / "pip"), "install", "-q", "--disable-pip-version-check"]
-    # as the image does: the lock's runtime part with its hashes, then the wheel alone
+    # as the image does: the lock's runtime part with its hashes (uv, from the cache the
+    # bootstrap filled: the same files, verified the same way, in seconds rather than pip's
+    # minute of downloads), then the wheel alone with the venv's own pip, the step under test
+    uv = Path(sys.executable).parent / "uv"
     locked = ["--require-hashes", "--no-deps", "-r", str(ROOT / "docker" / "requirements.txt")]
-    subprocess.run([*pip, *locked], check=True, timeout=1200)
+    subprocess.run(
+        [str(uv), "pip", "install", "-q", "--python", str(venv / "bin" / "python"), *locked],
+        check=True,
+        timeout=1200,
+    )
+    pip = [str(venv / "bin" / "pip"), "install", "-q", "--disable-pip-version-check"]
     subprocess.run([*pip, "--no-deps", str(wheel)], check=True, timeout=600)
     for path in [base, *base.rglob("*")]:  # readable by the unprivileged user
         if not path.is_symlink():
