@@ -31,7 +31,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy import optimize
 
 from controller.params import VSystemParams, WaterParams
 
@@ -470,6 +469,8 @@ def _in_box(th1: float, th2: float) -> bool:
 
 
 def _solve_hybr(ld: _Loads, guess: tuple[float, float]) -> tuple[float, float, int, bool]:
+    from scipy import optimize  # here, not at import: 1 s of every start that never solves
+
     sol = optimize.root(
         lambda x: [_f1(ld, float(x[0]), float(x[1])), _f2(ld, float(x[0]), float(x[1]))],
         np.asarray(guess, dtype=float),
@@ -487,6 +488,8 @@ def _inner_theta2(ld: _Loads, th1: float) -> float:
     [-pi/2, 0] and negative at 0; at -pi/2 it equals W_buoy ell - C_s (pi/2 - th1), so a root
     exists iff th1 >= pi/2 - W_buoy ell / C_s. Below that (stiff cable, small th1) the flat
     limit -pi/2 is returned."""
+    from scipy import optimize
+
     lo, hi = -_HALF_PI, 0.0
     if _f2(ld, th1, lo) <= 0.0:
         return lo
@@ -503,6 +506,8 @@ def _solve_bracket(ld: _Loads) -> tuple[float, float, int, str]:
     < 0 at pi/2 (-W ell + C_s (pi/2 + th2), th2 near -pi/2). So a root always exists; this
     scheme reports failure only if rounding defeats the bracket.
     """
+    from scipy import optimize
+
     th1_lo = 0.0
     if ld.c_s > 0.0:
         th1_lo = max(0.0, _HALF_PI - ld.w_buoy * ld.ell / ld.c_s)

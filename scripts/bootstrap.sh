@@ -2,7 +2,10 @@
 # Create .venv (if missing) and install exactly the lock into it: tetherctl (editable) with its
 # test and bench extras, every version and hash from uv.lock. Idempotent; fails, and changes
 # nothing, when pyproject.toml and uv.lock disagree (scripts/lock.sh says how to move the lock).
-# Then compiles the plant's numba kernels into their cache, so the first start is a warm one.
+# Then compiles every module to bytecode (a machine may set PYTHONDONTWRITEBYTECODE, as this
+# one does, and then each start compiled numpy, scipy, fastapi and the app again: 9 s instead of
+# 2 s to a healthy demo) and the plant's numba kernels into their cache, so the first start is a
+# warm one.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PYTHON:-python3}
@@ -19,5 +22,7 @@ if [ "$(.venv/bin/uv --version 2>/dev/null | cut -d' ' -f2)" != "$want" ]; then
         --require-hashes -r "$req"
 fi
 export UV_PYTHON_DOWNLOADS=never UV_LINK_MODE=copy
-.venv/bin/uv sync --quiet --locked --python .venv/bin/python --extra test --extra bench
+.venv/bin/uv sync --quiet --locked --compile-bytecode --python .venv/bin/python \
+    --extra test --extra bench
+.venv/bin/python -m compileall -q -j 0 app controller hardware >/dev/null  # the editable install
 .venv/bin/python -m app.runtime.warmup

@@ -159,6 +159,11 @@ def serve_app(
     where the tokens come from, see :func:`banner`). Logging: :mod:`app.logsetup`."""
     import asyncio
 
+    if settings.loop_isolation == "process" and runtime_factory is None:
+        from app.runtime import forkserver
+
+        forkserver.start()  # its imports overlap the web side's below (app/runtime/forkserver.py)
+
     import uvicorn
 
     from app.api.main import create_app

@@ -6,9 +6,11 @@ body, pydantic validation, JSON encoding for 200 websockets) delays the loop thr
 loaded machine the GIL holder being preempted delays it further. A loop in its own process
 shares nothing with the web side but the CPU.
 
-The child process (started with ``spawn``) builds the :class:`~app.runtime.runtime.Runtime` from
-a picklable *recipe* (``app.runtime.factory.SimRecipe`` / ``HardwareRecipe``: the plant or the
-drivers are built, and the numba kernels compiled, in the child) and runs it on its own thread.
+The child process (forked from multiprocessing's fork server, :mod:`app.runtime.forkserver`:
+nothing of the web side's, the heavy modules already imported) builds the
+:class:`~app.runtime.runtime.Runtime` from a picklable *recipe*
+(``app.runtime.factory.SimRecipe`` / ``HardwareRecipe``: the plant or the drivers are built,
+and the numba kernels compiled, in the child) and runs it on its own thread.
 The two processes talk over one ``multiprocessing`` pipe:
 
 * parent -> child: ``(kind, id, *args)`` requests (start, submit, config, the sim controls
@@ -38,12 +40,12 @@ import gc
 import itertools
 import logging
 import math
-import multiprocessing as mp
 import signal
 import threading
 import time
 from typing import TYPE_CHECKING, Any, Literal, Protocol
 
+from app.runtime import forkserver
 from app.runtime.api import LoopStats, RuntimeSnapshot, SimControlsAPI, sim_of
 from app.runtime.publish import Observer, Publisher, Subscription
 from app.runtime.runtime import ANSWER_GRACE_S, Runtime, set_thread_rt_priority
@@ -257,7 +259,7 @@ def _settle(future: asyncio.Future[Any], ok: bool, value: Any) -> None:
 
 
 class ProcessRuntime:
-    """``ProcessRuntime(recipe)``: spawns the child and waits until it has built the runtime
+    """``ProcessRuntime(recipe)``: starts the child and waits until it has built the runtime
     (so ``plant_kind``, ``loop_hz`` and ``config()`` are known, as for a :class:`Runtime`);
     ``start()`` starts its clock. See the module docstring."""
 
@@ -268,7 +270,7 @@ class ProcessRuntime:
         start_timeout_s: float = START_TIMEOUT_S,
         name: str = "tetherctl-runtime",
     ) -> None:
-        ctx = mp.get_context("spawn")
+        ctx = forkserver.context()
         parent_conn, child_conn = ctx.Pipe(duplex=True)
         self._proc = ctx.Process(
             target=_child_main, args=(child_conn, recipe), name=name, daemon=True

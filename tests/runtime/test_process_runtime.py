@@ -19,19 +19,19 @@ from controller.signals import RovSetpoint
 
 
 def _alive(pid: int) -> bool:
+    """The process exists and is not a zombie. The loop process is the forkserver's child,
+    not ours (app/runtime/process.py), so it is watched through /proc, not waitpid."""
     try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
+        with open(f"/proc/{pid}/stat") as stat:
+            state = stat.read().rsplit(")", 1)[1].split()[0]
+    except FileNotFoundError:
         return False
-    return True
+    return state not in ("Z", "X")
 
 
 def _wait_gone(pid: int, timeout_s: float = 10.0) -> bool:
     deadline = time.monotonic() + timeout_s
     while _alive(pid) and time.monotonic() < deadline:
-        with_child = os.waitpid(pid, os.WNOHANG) if pid else (0, 0)
-        if with_child[0] == pid:
-            return True
         time.sleep(0.02)
     return not _alive(pid)
 
